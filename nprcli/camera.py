@@ -1,0 +1,122 @@
+"""Pinhole and orthographic cameras. Image coordinates are pixels, origin top left, y down."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+DEFAULT_VIEW = (35.0, 20.0)  # azimuth, elevation in degrees: a three-quarter view
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    if not np.isfinite(n) or n == 0:
+        raise ValueError("zero-length vector")
+    return v / n
+
+
+@dataclass
+class Camera:
+    """eye, target, up: (3,) world; fov_deg: vertical field of view (perspective);
+    ortho_height: world height of the image (orthographic)."""
+
+    eye: np.ndarray
+    target: np.ndarray
+    up: np.ndarray
+    width: int
+    height: int
+    fov_deg: float = 30.0
+    ortho: bool = False
+    ortho_height: float = 1.0
+
+    def __post_init__(self):
+        self.eye = np.asarray(self.eye, np.float64)
+        self.target = np.asarray(self.target, np.float64)
+        forward = _unit(self.target - self.eye)
+        right = np.cross(forward, np.asarray(self.up, np.float64))
+        if np.linalg.norm(right) < 1e-12:
+            raise ValueError("--up is parallel to the view direction")
+        right = _unit(right)
+        self.forward, self.right = forward, right
+        self.true_up = np.cross(right, forward)
+        self.rotation = np.stack([right, self.true_up, forward])  # world -> camera rows
+        self.focal = 0.5 * self.height / np.tan(np.radians(self.fov_deg) / 2)
+
+    @property
+    def pixel_scale(self) -> float:
+        """Pixels per world unit at unit depth (perspective) or everywhere (orthographic)."""
+        return self.height / self.ortho_height if self.ortho else self.focal
+
+    def to_camera(self, p: np.ndarray) -> np.ndarray:
+        """(..., 3) world -> (..., 3) camera frame: x right, y up, z depth along the view."""
+        return (p - self.eye) @ self.rotation.T
+
+    def project(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(..., 3) world -> ((..., 2) pixels, (...,) depth). Depth must be > 0 for perspective."""
+        c = self.to_camera(p)
+        z = c[..., 2]
+        if self.ortho:
+            s = self.height / self.ortho_height
+            x, y = c[..., 0] * s, c[..., 1] * s
+        else:
+            inv = self.focal / np.where(z > 0, z, np.inf)
+            x, y = c[..., 0] * inv, c[..., 1] * inv
+        return np.stack([0.5 * self.width + x, 0.5 * self.height - y], axis=-1), z
+
+    def view_vectors(self, p: np.ndarray) -> np.ndarray:
+        """(..., 3) vector from the point toward the viewer (unnormalized for perspective)."""
+        if self.ortho:
+            return np.broadcast_to(-self.forward, p.shape)
+        return self.eye - p
+
+    def ray_origins(self, p: np.ndarray, back_off: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rays from the eye (or the ortho image plane ``back_off`` behind p) toward points p.
+
+        Returns (origins (N,3), unit directions (N,3), distances (N,) to p).
+        """
+        if self.ortho:
+            d = np.broadcast_to(self.forward, p.shape).copy()
+            return p - back_off * d, d, np.full(len(p), back_off)
+        v = p - self.eye
+        dist = np.linalg.norm(v, axis=1)
+        return np.broadcast_to(self.eye, p.shape).copy(), v / np.maximum(dist, 1e-300)[:, None], dist
+
+    def describe(self) -> dict:
+        return {"eye": self.eye.tolist(), "target": self.target.tolist(), "up": self.true_up.tolist(),
+                "fov": self.fov_deg, "ortho": self.ortho, "width": self.width, "height": self.height}
+
+
+def orbit_camera(vertices: np.ndarray, width: int, height: int, view=DEFAULT_VIEW, fov_deg=30.0,
+                 ortho=False, margin=0.05, up=(0.0, 1.0, 0.0), target=None) -> Camera:
+    """A camera orbiting the bounding-box centre at (azimuth, elevation) degrees, placed so that
+    every vertex fits inside the image with ``margin`` (fraction of the image) on each side."""
+    lo, hi = vertices.min(0), vertices.max(0)
+    centre = 0.5 * (lo + hi) if target is None else np.asarray(target, np.float64)
+    az, el = np.radians(view[0]), np.radians(view[1])
+    up = np.asarray(up, np.float64)
+    # orbit frame: y = up; azimuth about up, measured from +z toward +x
+    z_axis = np.array([0.0, 0.0, 1.0]) if abs(up[2]) < 0.9 else np.array([0.0, -1.0, 0.0])
+    z_axis = _unit(z_axis - up * (z_axis @ up))
+    x_axis = np.cross(up, z_axis)
+    direction = np.cos(el) * (np.sin(az) * x_axis + np.cos(az) * z_axis) + np.sin(el) * up
+    if abs(np.cos(el)) < 1e-9:  # looking straight down or up: pick another up vector
+        up = z_axis
+    sample = vertices if len(vertices) <= 20000 else vertices[:: len(vertices) // 20000 + 1]
+    sample = np.vstack([sample, lo, hi])
+    probe = Camera(centre + direction, centre, up, width, height, fov_deg, ortho)
+    c = (sample - centre) @ probe.rotation.T  # camera axes, origin at the centre
+    fill = max(1e-6, 1.0 - 2.0 * margin)
+    aspect = width / height
+    radius = float(np.linalg.norm(hi - lo)) * 0.5 or 1.0
+    if ortho:
+        half_h = max(np.abs(c[:, 1]).max(), np.abs(c[:, 0]).max() / aspect) / fill
+        half_h = max(half_h, 1e-9 * radius)
+        dist = 3.0 * radius + float(np.abs(c[:, 2]).max())
+        return Camera(centre + direction * dist, centre, up, width, height, fov_deg, True, 2 * half_h)
+    tan_v = np.tan(np.radians(fov_deg) / 2) * fill
+    tan_h = tan_v * aspect
+    # the point at camera-frame (x, y, z) sits at depth D + z when the eye is at distance D
+    need = np.maximum(np.abs(c[:, 0]) / tan_h, np.abs(c[:, 1]) / tan_v) + c[:, 2]
+    dist = max(float(need.max()), float(np.max(-c[:, 2])) + 1e-3 * radius, 1e-9)
+    return Camera(centre + direction * dist, centre, up, width, height, fov_deg, False)

@@ -1,0 +1,205 @@
+"""Chaining segments into polylines, and clipping polylines against the view volume.
+
+A :class:`Polylines` holds C chains in one structure of arrays: chain c owns points
+``offsets[c]:offsets[c+1]`` and the pieces (segments) between consecutive points; a closed chain
+repeats its first point at the end. Each piece remembers the :class:`Segments` row it came from.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .features import Segments
+
+
+@dataclass
+class Polylines:
+    """points: (N, 3) world; normals: (N, 3); offsets: (C+1,) into points;
+    piece_seg: (N - C,) Segments row of each piece (pieces of chain c start at offsets[c] - c);
+    closed: (C,) bool; kind: (C,) int8."""
+
+    points: np.ndarray
+    normals: np.ndarray
+    offsets: np.ndarray
+    piece_seg: np.ndarray
+    closed: np.ndarray
+    kind: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.closed)
+
+    def piece_offsets(self) -> np.ndarray:
+        """(C+1,) offsets into the pieces arrays."""
+        return self.offsets - np.arange(len(self.offsets))
+
+
+def chain_segments(seg: Segments) -> Polylines:
+    """Join segments that share an endpoint key into maximal chains.
+
+    A key shared by exactly two segment ends links them; keys with one or more than two ends
+    (boundary ends, junctions) end chains. Chains never mix line types.
+    """
+    n = len(seg)
+    if n == 0:
+        return Polylines(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(1, np.int64),
+                         np.zeros(0, np.int64), np.zeros(0, bool), np.zeros(0, np.int8))
+    keys = (seg.keys + (seg.kind.astype(np.int64) << 48)[:, None]).reshape(-1)
+    order = np.argsort(keys, kind="stable")
+    sk = keys[order]
+    new_group = np.concatenate([[True], sk[1:] != sk[:-1]])
+    gid = np.cumsum(new_group) - 1
+    counts = np.bincount(gid)
+    partner = np.full(2 * n, -1, np.int64)
+    pair_start = np.flatnonzero(new_group & (counts[gid] == 2))
+    a, b = order[pair_start], order[pair_start + 1]
+    same_seg = (a // 2) == (b // 2)
+    a, b = a[~same_seg], b[~same_seg]
+    partner[a], partner[b] = b, a
+
+    visited = np.zeros(n, bool)
+    chain_segs: list[list[int]] = []
+    chain_flip: list[list[bool]] = []
+    closed: list[bool] = []
+    partner_l = partner.tolist()
+
+    def walk(start_inc: int) -> None:
+        segs, flips = [], []
+        inc = start_inc
+        is_closed = False
+        while True:
+            s = inc >> 1
+            visited[s] = True
+            segs.append(s)
+            flips.append(bool(inc & 1))
+            nxt = partner_l[inc ^ 1]
+            if nxt < 0:
+                break
+            if visited[nxt >> 1]:
+                is_closed = nxt == start_inc
+                break
+            inc = nxt
+        chain_segs.append(segs)
+        chain_flip.append(flips)
+        closed.append(is_closed)
+
+    ends = np.flatnonzero(partner < 0)
+    for inc in ends.tolist():
+        if not visited[inc >> 1]:
+            walk(inc)
+    for s in np.flatnonzero(~visited).tolist():
+        if not visited[s]:
+            walk(2 * s)
+
+    lengths = np.array([len(c) for c in chain_segs])
+    seg_order = np.fromiter((s for c in chain_segs for s in c), np.int64, int(lengths.sum()))
+    flip = np.fromiter((f for c in chain_flip for f in c), bool, int(lengths.sum()))
+    p0 = np.where(flip[:, None], seg.p[seg_order, 1], seg.p[seg_order, 0])
+    p1 = np.where(flip[:, None], seg.p[seg_order, 0], seg.p[seg_order, 1])
+    n0 = np.where(flip[:, None], seg.normal[seg_order, 1], seg.normal[seg_order, 0])
+    n1 = np.where(flip[:, None], seg.normal[seg_order, 0], seg.normal[seg_order, 1])
+    last = np.cumsum(lengths) - 1
+    points = _interleave_ends(p0, p1[last], lengths)
+    normals = _interleave_ends(n0, n1[last], lengths)
+    offsets = np.concatenate([[0], np.cumsum(lengths + 1)])
+    kind = seg.kind[seg_order[last]]
+    return Polylines(points, normals, offsets, seg_order, np.array(closed, bool), kind)
+
+
+def _interleave_ends(starts: np.ndarray, ends: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Per chain: its pieces' start points followed by its final end point."""
+    total = int(lengths.sum()) + len(lengths)
+    out = np.empty((total,) + starts.shape[1:], starts.dtype)
+    chain_of_piece = np.repeat(np.arange(len(lengths)), lengths)
+    pos = np.arange(len(starts)) + chain_of_piece
+    out[pos] = starts
+    out[np.cumsum(lengths + 1) - 1] = ends
+    return out
+
+
+def clip_polylines(pl: Polylines, planes: np.ndarray) -> Polylines:
+    """Keep the parts of every chain where all ``planes`` (K, 4) give a·x + b >= 0.
+
+    Chains cut by a plane split into several open chains. Pieces entirely inside are kept
+    bit for bit, so the common case (nothing clipped) costs one pass.
+    """
+    if len(pl) == 0:
+        return pl
+    h = pl.points @ planes[:, :3].T + planes[:, 3]                # (N, K)
+    inside = (h >= 0).all(axis=1)
+    if inside.all():
+        return pl
+    po = pl.piece_offsets()
+    out_pts, out_nrm, out_seg, out_closed, out_kind = [], [], [], [], []
+    for c in range(len(pl)):
+        a, b = pl.offsets[c], pl.offsets[c + 1]
+        if inside[a:b].all():
+            out_pts.append(pl.points[a:b]); out_nrm.append(pl.normals[a:b])
+            out_seg.append(pl.piece_seg[po[c]:po[c + 1]]); out_closed.append(pl.closed[c])
+            out_kind.append(pl.kind[c])
+            continue
+        run_p, run_n, run_s = [], [], []
+
+        def flush():
+            if len(run_s):
+                out_pts.append(np.array(run_p)); out_nrm.append(np.array(run_n))
+                out_seg.append(np.array(run_s, np.int64)); out_closed.append(False)
+                out_kind.append(pl.kind[c])
+            run_p.clear(); run_n.clear(); run_s.clear()
+
+        for i in range(a, b - 1):
+            h0, h1 = h[i], h[i + 1]
+            lo, hi = 0.0, 1.0
+            for k in range(len(planes)):
+                if h0[k] < 0 and h1[k] < 0:
+                    lo, hi = 1.0, 0.0
+                    break
+                if h0[k] < 0:
+                    lo = max(lo, h0[k] / (h0[k] - h1[k]))
+                elif h1[k] < 0:
+                    hi = min(hi, h0[k] / (h0[k] - h1[k]))
+            if lo >= hi:
+                flush()
+                continue
+            p0, p1 = pl.points[i], pl.points[i + 1]
+            n0, n1 = pl.normals[i], pl.normals[i + 1]
+            if lo > 0 or not run_s:
+                flush()
+                run_p.append(p0 + lo * (p1 - p0)); run_n.append(n0 + lo * (n1 - n0))
+            run_p.append(p0 + hi * (p1 - p0)); run_n.append(n0 + hi * (n1 - n0))
+            run_s.append(pl.piece_seg[po[c] + i - a])
+            if hi < 1:
+                flush()
+        flush()
+    if not out_pts:
+        return Polylines(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(1, np.int64),
+                         np.zeros(0, np.int64), np.zeros(0, bool), np.zeros(0, np.int8))
+    lengths = np.array([len(p) for p in out_pts])
+    return Polylines(np.concatenate(out_pts), np.concatenate(out_nrm),
+                     np.concatenate([[0], np.cumsum(lengths)]), np.concatenate(out_seg),
+                     np.array(out_closed, bool), np.array(out_kind, np.int8))
+
+
+def view_planes(camera, diagonal: float, guard: float = 2.0) -> np.ndarray:
+    """(K, 4) world-space half-spaces: in front of the near plane, and inside a frustum ``guard``
+    times wider than the image (so nothing projects to huge coordinates)."""
+    rows = []
+    fwd, right, up = camera.forward, camera.right, camera.true_up
+    if camera.ortho:
+        half_h = 0.5 * camera.ortho_height * guard
+        half_w = half_h * camera.width / camera.height
+        c = camera.target
+        for axis, half in ((right, half_w), (up, half_h)):
+            rows.append(np.r_[axis, half - axis @ c])
+            rows.append(np.r_[-axis, half + axis @ c])
+        return np.array(rows)
+    near = 1e-6 * diagonal
+    rows.append(np.r_[fwd, -(fwd @ camera.eye) - near])
+    tan_v = np.tan(np.radians(camera.fov_deg) / 2) * guard
+    tan_h = tan_v * camera.width / camera.height
+    for axis, tan in ((right, tan_h), (up, tan_v)):
+        for sgn in (1, -1):
+            nrm = tan * fwd - sgn * axis       # tan*z - sgn*x >= 0
+            rows.append(np.r_[nrm, -(nrm @ camera.eye)])
+    return np.array(rows)

@@ -1,0 +1,189 @@
+"""The ``npr`` command line: a thin layer over :mod:`nprcli.render` and friends."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import click
+
+from .errors import NprError
+
+
+def _floats(n: int):
+    def convert(ctx, param, value):
+        if value is None:
+            return None
+        try:
+            parts = tuple(float(v) for v in value.split(","))
+        except ValueError:
+            raise click.BadParameter(f"expected {n} comma-separated numbers, got '{value}'") from None
+        if len(parts) != n or not all(abs(p) < float("inf") for p in parts):
+            raise click.BadParameter(f"expected {n} comma-separated numbers, got '{value}'")
+        return parts
+    return convert
+
+
+def _size(ctx, param, value):
+    if value is None:
+        return None
+    try:
+        w, h = (int(v) for v in value.lower().split("x"))
+    except ValueError:
+        raise click.BadParameter(f"expected WxH in pixels, e.g. 1024x768, got '{value}'") from None
+    if not (1 <= w <= 32768 and 1 <= h <= 32768):
+        raise click.BadParameter(f"size must be between 1 and 32768 pixels, got '{value}'")
+    return (w, h)
+
+
+def _lines(ctx, param, value):
+    if value is None:
+        return None
+    from .features import LINE_TYPES
+    types = [t.strip() for t in value.split(",") if t.strip()]
+    for t in types:
+        if t not in LINE_TYPES:
+            raise click.BadParameter(f"unknown line type '{t}' (known: {', '.join(LINE_TYPES)})")
+    return types
+
+
+class Main(click.Group):
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except NprError as exc:
+            click.echo(f"npr: error: {exc}", err=True)
+            sys.exit(exc.exit_code)
+
+
+@click.group(cls=Main)
+@click.version_option(package_name="npr")
+def main():
+    """npr turns 3D triangle meshes into line drawings: SVG, PNG and JSON."""
+
+
+@main.command()
+@click.argument("model")
+@click.option("-o", "--output", "outputs", multiple=True, required=True,
+              help="Output file (.svg, .png, .json); repeat to write several from one render.")
+@click.option("--format", "fmt", type=click.Choice(["svg", "png", "json"]), help="Output format (default: from the extension).")
+@click.option("--style", default=None, help="Bundled style name or a style YAML file (see 'npr style list').")
+@click.option("--seed", type=click.IntRange(min=0), default=None, help="Random seed for jitter (default 0).")
+@click.option("--view", callback=_floats(2), help="AZ,EL in degrees: orbit about the model centre, distance chosen to fit.")
+@click.option("--eye", callback=_floats(3), help="Camera position X,Y,Z.")
+@click.option("--target", callback=_floats(3), help="Point looked at X,Y,Z (default: model centre).")
+@click.option("--up", callback=_floats(3), default="0,1,0", show_default=True, help="Up vector X,Y,Z.")
+@click.option("--fov", type=click.FloatRange(0.01, 179, min_open=False), default=30.0, show_default=True, help="Vertical field of view, degrees.")
+@click.option("--ortho", is_flag=True, help="Orthographic camera.")
+@click.option("--size", callback=_size, help="Image size WxH in pixels (default 1024x1024).")
+@click.option("--margin", type=click.FloatRange(0, 0.45), default=None, help="Margin as a fraction of the image (default 0.05).")
+@click.option("--lines", callback=_lines, help="Comma list of line types, e.g. contour,crease (overrides the style).")
+@click.option("--hidden", is_flag=True, help="Also draw hidden lines (grey, dashed, own layer).")
+@click.option("--stats", "stats_dest", default=None, help="Write stage times and counts as JSON to PATH, or - for stdout.")
+def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, size, margin,
+           lines, hidden, stats_dest):
+    """Render MODEL (OBJ, OFF, PLY, STL, GLB, GLTF) to a line drawing.
+
+    Line types: contour (smooth contours interpolated inside triangles), silhouette (mesh edges
+    between front and back faces; automatic: only along creases), boundary (open edges), crease
+    (dihedral angle above the style's crease_angle, 30 degrees by default). Visibility is exact:
+    curves are split at 2D intersections and cusps and each piece gets its quantitative
+    invisibility (qi) from one Embree ray. JSON lists every stroke with its qi.
+    """
+    from .render import CameraSpec, RenderRequest, format_of, render as run, write_stats
+    from .style import load_style
+
+    st = load_style(style)
+    outs = [(o, format_of(o, fmt)) for o in outputs]
+    cam = CameraSpec(view=view, eye=eye, target=target, up=up, fov=fov, ortho=ortho, margin=margin)
+    if target is not None and eye is None and view is None:
+        cam.view = None
+    req = RenderRequest(model, outs, st, cam, size, lines, hidden, seed)
+    stats = run(req)
+    if stats_dest:
+        write_stats(stats_dest, stats)
+
+
+@main.command()
+@click.argument("model")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+def info(model, as_json):
+    """Print what was loaded from MODEL: objects, faces, topology, cleaning."""
+    from .mesh import Mesh
+    from .mesh_io import load_objects
+
+    objects = load_objects(model)
+    mesh = Mesh.from_objects(objects)
+    r = mesh.report
+    data = {
+        "file": model,
+        "objects": [{"name": o.name, "faces": int((mesh.face_object == i).sum())} for i, o in enumerate(objects)],
+        "faces": int(len(mesh.faces)),
+        "vertices": int(len(mesh.vertices)),
+        "components": mesh.component_count(),
+        "boundary_edges": int(len(mesh.boundary_edges)),
+        "nonmanifold_edges": int(len(mesh.nonmanifold_edges)),
+        "seams_welded": r.welded,
+        "degenerate_faces_dropped": r.degenerate_dropped,
+        "duplicate_faces_dropped": r.duplicate_faces_dropped,
+        "unreferenced_vertices_dropped": r.unreferenced_dropped,
+        "zero_area_faces": r.zero_area,
+        "bounding_box": [[float(v) for v in mesh.bounds[0]], [float(v) for v in mesh.bounds[1]]],
+    }
+    if as_json:
+        click.echo(json.dumps(data, indent=2))
+        return
+    for k, v in data.items():
+        if k == "objects":
+            click.echo(f"objects: {len(v)}")
+            for o in v:
+                click.echo(f"  {o['name']}: {o['faces']} faces")
+        else:
+            click.echo(f"{k}: {v}")
+
+
+@main.group()
+def style():
+    """List, show, check bundled and custom style files."""
+
+
+@style.command("list")
+def style_list():
+    """List the bundled styles."""
+    from .style import bundled_names, load_style
+
+    for name in bundled_names():
+        click.echo(f"{name:12s} {load_style(name).description}")
+
+
+@style.command("show")
+@click.argument("name")
+def style_show(name):
+    """Print a style with every default filled in (YAML)."""
+    import yaml
+
+    from .style import load_style, style_to_dict
+
+    click.echo(yaml.safe_dump(style_to_dict(load_style(name)), sort_keys=False), nl=False)
+
+
+@style.command("check")
+@click.argument("file")
+def style_check(file):
+    """Validate a style file; prints 'ok' or FILE:LINE:COL: key.path: message."""
+    from .style import load_style
+
+    st = load_style(file)
+    click.echo(f"{file}: ok ({len(st.line_sets)} line sets)")
+
+
+@style.command("schema")
+def style_schema():
+    """Print the JSON Schema of style files (for editor completion)."""
+    from .style import json_schema
+
+    click.echo(json.dumps(json_schema(), indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,163 @@
+"""Feature-line extraction in object space: interpolated contours and mesh-edge lines.
+
+Every extractor returns :class:`Segments`, a structure of arrays with one row per 3D segment.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .camera import Camera
+from .mesh import Mesh
+
+LINE_TYPES = ("contour", "silhouette", "boundary", "crease", "intersection", "suggestive",
+              "ridge", "valley", "image-edge")
+TYPE_CODE = {name: i for i, name in enumerate(LINE_TYPES)}
+EDGE_TYPE_PRIORITY = ("silhouette", "boundary", "crease")  # an edge in several goes to the first
+
+
+@dataclass
+class Segments:
+    """S feature segments.
+
+    p: (S, 2, 3) world endpoints; normal: (S, 2, 3) surface normal at the endpoints;
+    kind: (S,) int8 index into LINE_TYPES; face: (S,) int64 carrying face;
+    verts: (S, 3) int64 mesh vertices whose incident faces a visibility ray ignores (-1 = none);
+    keys: (S, 2) int64 endpoint ids: segments sharing a key are joined when chaining;
+    front: (S,) bool, the carrying face faces the viewer (cusp detection on contours).
+    """
+
+    p: np.ndarray
+    normal: np.ndarray
+    kind: np.ndarray
+    face: np.ndarray
+    verts: np.ndarray
+    keys: np.ndarray
+    front: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.kind)
+
+    @staticmethod
+    def empty() -> "Segments":
+        return Segments(np.zeros((0, 2, 3)), np.zeros((0, 2, 3)), np.zeros(0, np.int8),
+                        np.zeros(0, np.int64), np.zeros((0, 3), np.int64), np.zeros((0, 2), np.int64),
+                        np.zeros(0, bool))
+
+    def take(self, idx) -> "Segments":
+        return Segments(self.p[idx], self.normal[idx], self.kind[idx], self.face[idx],
+                        self.verts[idx], self.keys[idx], self.front[idx])
+
+    @staticmethod
+    def concat(parts: list["Segments"]) -> "Segments":
+        parts = [s for s in parts if len(s)]
+        if not parts:
+            return Segments.empty()
+        return Segments(*(np.concatenate([getattr(s, f) for s in parts])
+                          for f in ("p", "normal", "kind", "face", "verts", "keys", "front")))
+
+
+def _dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row dot product with a fixed evaluation order, so equal inputs give equal bits."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def face_front(mesh: Mesh, camera: Camera) -> np.ndarray:
+    """(F,) +1 front-facing, -1 back-facing, 0 for zero-area faces."""
+    view = camera.view_vectors(mesh.face_centers)
+    return np.sign(_dot3(mesh.face_normals, view)).astype(np.int8)
+
+
+def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> Segments:
+    """Smooth contours (Hertzmann & Zorin): zero set of d = n·(C − x), interpolated on edges.
+
+    Corners are labelled s = [d >= 0]; a triangle then has 0 or 2 sign changes, so at most one
+    segment, and where d == 0 exactly the rule still closes every loop. Crossing points are
+    computed from the edge's lower vertex id, so both faces of an edge give identical bits.
+    """
+    f = mesh.faces
+    x = mesh.vertices[f]                                    # (F, 3, 3)
+    d = _dot3(corner_normals, camera.view_vectors(x))       # (F, 3)
+    s = d >= 0
+    change = s != np.roll(s, -1, axis=1)                    # edge k = (corner k, corner k+1)
+    faces = np.flatnonzero(change.any(axis=1))
+    if len(faces) == 0:
+        return Segments.empty()
+    ch = change[faces]
+    # the two changing edges of each face, in order
+    k_first = np.argmax(ch, axis=1)
+    k_second = 2 - np.argmax(ch[:, ::-1], axis=1)
+    ends = []
+    for k in (k_first, k_second):
+        i, j = k, (k + 1) % 3
+        vi, vj = f[faces, i], f[faces, j]
+        swap = vi > vj                                      # canonical direction: lower id first
+        a = np.where(swap, j, i)
+        b = np.where(swap, i, j)
+        da, db = d[faces, a], d[faces, b]
+        t = da / (da - db)                                  # signs differ: |da - db| >= |db| > 0
+        xa, xb = x[faces, a], x[faces, b]
+        na, nb = corner_normals[faces, a], corner_normals[faces, b]
+        pt = xa + t[:, None] * (xb - xa)
+        nrm = na + t[:, None] * (nb - na)
+        edge = mesh.face_edges[faces, k]
+        ends.append((pt, nrm, edge, k))
+    smooth = _smooth_edge_mask(mesh, corner_normals)
+    keys = []
+    for pt, nrm, edge, k in ends:
+        own = len(mesh.edges) + 3 * faces + k               # crease edge: the far side differs
+        keys.append(np.where(smooth[edge], edge, own))
+    p = np.stack([ends[0][0], ends[1][0]], axis=1)
+    normal = np.stack([ends[0][1], ends[1][1]], axis=1)
+    front = face_front(mesh, camera)[faces] > 0
+    return Segments(p, normal, np.full(len(faces), TYPE_CODE["contour"], np.int8), faces,
+                    f[faces], np.stack(keys, axis=1), front)
+
+
+def _smooth_edge_mask(mesh: Mesh, corner_normals: np.ndarray) -> np.ndarray:
+    """(E,) True where both faces of a two-face edge use the same corner normals on it."""
+    e = mesh.edges
+    f0, f1 = mesh.edge_faces[:, 0], mesh.edge_faces[:, 1]
+    ok = f1 >= 0
+    same = np.zeros(len(e), bool)
+    idx = np.flatnonzero(ok)
+    if len(idx) == 0:
+        return same
+    g0, g1 = f0[idx], f1[idx]
+    same[idx] = True
+    for col in (0, 1):
+        v = e[idx, col]
+        n0 = corner_normals[g0, np.argmax(mesh.faces[g0] == v[:, None], axis=1)]
+        n1 = corner_normals[g1, np.argmax(mesh.faces[g1] == v[:, None], axis=1)]
+        same[idx] &= np.all(n0 == n1, axis=1)
+    return same
+
+
+def silhouette_edges(mesh: Mesh, camera: Camera) -> np.ndarray:
+    """Ids of two-face edges between a front-facing and a back-facing face."""
+    front = face_front(mesh, camera)
+    f0, f1 = mesh.edge_faces[:, 0], mesh.edge_faces[:, 1]
+    two = f1 >= 0
+    a = front[f0]
+    b = np.where(two, front[np.maximum(f1, 0)], 0)
+    b = np.where(mesh._winding_flipped, -b, b)  # a winding flip turns the far face's sign around
+    return np.flatnonzero(two & (a * b < 0))
+
+
+def edge_segments(mesh: Mesh, edges: np.ndarray, kind: str, camera: Camera) -> Segments:
+    """Mesh edges as segments of type ``kind``; keys are vertex ids, offset per type."""
+    e = mesh.edges[edges]
+    p = mesh.vertices[e]
+    f0 = mesh.edge_faces[edges, 0]
+    f1 = mesh.edge_faces[edges, 1]
+    n = mesh.face_normals[f0] + np.where((f1 >= 0)[:, None], mesh.face_normals[np.maximum(f1, 0)], 0)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    n = np.where(length > 0, n / np.where(length > 0, length, 1), mesh.face_normals[f0])
+    code = TYPE_CODE[kind]
+    verts = np.concatenate([e, np.full((len(e), 1), -1)], axis=1)
+    keys = e + (code + 1) * (1 << 40)  # disjoint from contour keys and other types
+    front = face_front(mesh, camera)[f0] > 0
+    return Segments(p, np.stack([n, n], axis=1), np.full(len(e), code, np.int8), f0, verts, keys,
+                    front)

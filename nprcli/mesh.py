@@ -1,0 +1,296 @@
+"""A cleaned triangle mesh with the topology every feature-line stage needs.
+
+All objects of a file go into one :class:`Mesh` (one BVH, one set of arrays); ``face_object``
+keeps them apart. Vertices are welded per object, so objects never share topology.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from .mesh_io import RawObject
+
+WELD_RELATIVE = 1e-9  # weld grid, relative to the object's bounding-box diagonal
+
+
+def _weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """Merge vertices closer than a diagonal-relative grid; returns (vertices, faces, merged)."""
+    lo, hi = vertices.min(0), vertices.max(0)
+    diag = float(np.linalg.norm(hi - lo)) or 1.0
+    q = np.round((vertices - lo) / (diag * WELD_RELATIVE)).astype(np.int64)
+    _, first, inverse = np.unique(q, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    order = np.argsort(first, kind="stable")  # keep first-seen order: deterministic and stable ids
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    used_vertices = vertices[first[order]]
+    new_faces = rank[inverse][faces]
+    return used_vertices, new_faces, len(vertices) - len(used_vertices)
+
+
+@dataclass
+class CleanReport:
+    """What cleaning changed, for ``npr info`` and ``--stats``."""
+
+    welded: int = 0
+    degenerate_dropped: int = 0
+    duplicate_faces_dropped: int = 0
+    unreferenced_dropped: int = 0
+    zero_area: int = 0
+
+
+@dataclass
+class Mesh:
+    """Triangle mesh, float64.
+
+    vertices: (V, 3); faces: (F, 3) int64; face_object: (F,) int32 object index;
+    object_names: one name per object.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    face_object: np.ndarray
+    object_names: list[str]
+    report: CleanReport = field(default_factory=CleanReport)
+
+    @classmethod
+    def from_objects(cls, objects: list[RawObject]) -> "Mesh":
+        report = CleanReport()
+        verts, faces, owner = [], [], []
+        offset = 0
+        for i, o in enumerate(objects):
+            f = o.faces
+            used = np.unique(f)
+            report.unreferenced_dropped += len(o.vertices) - len(used)
+            remap = np.full(len(o.vertices), -1, np.int64)
+            remap[used] = np.arange(len(used))
+            v, f = o.vertices[used], remap[f]
+            v, f, merged = _weld(v, f)
+            report.welded += merged
+            ok = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])
+            report.degenerate_dropped += int((~ok).sum())
+            f = f[ok]
+            if len(f):
+                key = np.sort(f, axis=1)
+                _, first = np.unique(key, axis=0, return_index=True)
+                first.sort()
+                report.duplicate_faces_dropped += len(f) - len(first)
+                f = f[first]
+            verts.append(v)
+            faces.append(f + offset)
+            owner.append(np.full(len(f), i, np.int32))
+            offset += len(v)
+        mesh = cls(np.concatenate(verts), np.concatenate(faces).astype(np.int64),
+                   np.concatenate(owner), [o.name for o in objects], report)
+        report.zero_area = int((mesh.face_areas <= mesh.area_epsilon).sum())
+        return mesh
+
+    # --- scale -------------------------------------------------------------------------
+    @cached_property
+    def bounds(self) -> np.ndarray:
+        """(2, 3) min and max corner."""
+        return np.stack([self.vertices.min(0), self.vertices.max(0)])
+
+    @cached_property
+    def diagonal(self) -> float:
+        return float(np.linalg.norm(self.bounds[1] - self.bounds[0])) or 1.0
+
+    @property
+    def area_epsilon(self) -> float:
+        return (self.diagonal * 1e-12) ** 2
+
+    # --- per face ------------------------------------------------------------------------
+    @cached_property
+    def _face_cross(self) -> np.ndarray:
+        v = self.vertices[self.faces]
+        return np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+
+    @cached_property
+    def face_areas(self) -> np.ndarray:
+        return 0.5 * np.linalg.norm(self._face_cross, axis=1)
+
+    @cached_property
+    def face_normals(self) -> np.ndarray:
+        """(F, 3) unit normals; zero rows for zero-area faces (never NaN)."""
+        n = self._face_cross
+        length = np.linalg.norm(n, axis=1)
+        ok = length > 2 * self.area_epsilon
+        out = np.zeros_like(n)
+        out[ok] = n[ok] / length[ok, None]
+        return out
+
+    @cached_property
+    def face_centers(self) -> np.ndarray:
+        return self.vertices[self.faces].mean(axis=1)
+
+    # --- edges ---------------------------------------------------------------------------
+    @cached_property
+    def _edge_table(self):
+        f = self.faces
+        half = np.stack([f, np.roll(f, -1, axis=1)], axis=2).reshape(-1, 2)  # (3F, 2), edge k = (f[k], f[k+1])
+        key = np.sort(half, axis=1)
+        packed = key[:, 0] * (len(self.vertices) + 1) + key[:, 1]
+        uniq, first, inverse, counts = np.unique(packed, return_index=True, return_inverse=True,
+                                                 return_counts=True)
+        edges = key[first]
+        face_edges = inverse.reshape(-1, 3)
+        # first two faces of every edge, in face order
+        order = np.argsort(inverse, kind="stable")
+        start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        face_of_half = order // 3
+        f0 = face_of_half[start]
+        f1 = np.where(counts >= 2, face_of_half[np.minimum(start + 1, len(order) - 1)], -1)
+        return edges, face_edges, counts, np.stack([f0, f1], axis=1)
+
+    @property
+    def edges(self) -> np.ndarray:
+        """(E, 2) vertex ids, sorted within each row."""
+        return self._edge_table[0]
+
+    @property
+    def face_edges(self) -> np.ndarray:
+        """(F, 3) edge id of face edge k = (faces[:, k], faces[:, k+1])."""
+        return self._edge_table[1]
+
+    @property
+    def edge_face_count(self) -> np.ndarray:
+        return self._edge_table[2]
+
+    @property
+    def edge_faces(self) -> np.ndarray:
+        """(E, 2) first two adjacent faces; -1 where the edge has one face."""
+        return self._edge_table[3]
+
+    @cached_property
+    def boundary_edges(self) -> np.ndarray:
+        return np.flatnonzero(self.edge_face_count == 1)
+
+    @cached_property
+    def nonmanifold_edges(self) -> np.ndarray:
+        return np.flatnonzero(self.edge_face_count > 2)
+
+    @cached_property
+    def edge_cos_dihedral(self) -> np.ndarray:
+        """(E,) cosine of the angle between the two face normals (1 = flat); 1 for boundary edges.
+
+        Faces with inconsistent winding look like a 180-degree fold; we take |cos| there only when
+        the shared edge is traversed in the same direction by both faces (a winding flip).
+        """
+        f0, f1 = self.edge_faces[:, 0], self.edge_faces[:, 1]
+        two = f1 >= 0
+        cos = np.ones(len(self.edges))
+        n = self.face_normals
+        c = np.einsum("ij,ij->i", n[f0[two]], n[f1[two]])
+        flipped = self._winding_flipped[two]
+        c = np.where(flipped, -c, c)
+        degenerate = (np.abs(n[f0[two]]).sum(1) == 0) | (np.abs(n[f1[two]]).sum(1) == 0)
+        cos[two] = np.where(degenerate, 1.0, np.clip(c, -1.0, 1.0))
+        return cos
+
+    @cached_property
+    def _winding_flipped(self) -> np.ndarray:
+        """(E,) True where the two faces traverse the shared edge in the same direction."""
+        f0, f1 = self.edge_faces[:, 0], self.edge_faces[:, 1]
+        flipped = np.zeros(len(self.edges), bool)
+        two = np.flatnonzero(f1 >= 0)
+        a = self.edges[two, 0]
+        d0 = self._edge_direction(f0[two], two)
+        d1 = self._edge_direction(f1[two], two)
+        flipped[two] = d0 == d1
+        del a
+        return flipped
+
+    def _edge_direction(self, faces: np.ndarray, edges: np.ndarray) -> np.ndarray:
+        """+1 where face traverses edge from edges[:,0] to edges[:,1], else -1."""
+        k = np.argmax(self.face_edges[faces] == edges[:, None], axis=1)
+        start = self.faces[faces, k]
+        return np.where(start == self.edges[edges, 0], 1, -1)
+
+    def crease_edges(self, angle_deg: float, contrast: float = 0.0) -> np.ndarray:
+        """Ids of two-face edges whose dihedral angle exceeds ``angle_deg``.
+
+        With ``contrast`` > 0 an edge must also be that many times sharper than every
+        non-crease edge of its two faces: a CAD crease stands out from flat neighbours, while a
+        scan's noise bends its neighbours almost as much.
+        """
+        cand = self.edge_cos_dihedral < np.cos(np.radians(angle_deg))
+        if contrast <= 0 or not cand.any():
+            return np.flatnonzero(cand)
+        angle = np.arccos(self.edge_cos_dihedral)
+        calm = np.where(cand, 0.0, angle)[self.face_edges].max(axis=1)   # (F,)
+        f0, f1 = self.edge_faces[:, 0], self.edge_faces[:, 1]
+        around = np.maximum(calm[f0], np.where(f1 >= 0, calm[np.maximum(f1, 0)], 0.0))
+        return np.flatnonzero(cand & (angle >= contrast * around))
+
+    # --- normals -------------------------------------------------------------------------
+    def corner_normals(self, split_edges: np.ndarray | None = None) -> np.ndarray:
+        """(F, 3, 3) unit normal at each face corner.
+
+        Area-weighted vertex normals, but not averaged across ``split_edges`` (crease edge ids),
+        boundary or non-manifold edges, so a CAD part's flat faces keep flat normals.
+        """
+        nf, fn = len(self.faces), self._face_cross  # area-weighted
+        corner_vertex = self.faces.reshape(-1)
+        smooth = self.edge_face_count == 2
+        if split_edges is not None and len(split_edges):
+            smooth[split_edges] = False
+        if smooth.all() or (split_edges is None or not len(split_edges)):
+            label = corner_vertex + 0  # one group per vertex
+        else:
+            label = self._corner_groups(np.flatnonzero(smooth))
+        sums = np.zeros((label.max() + 1, 3))
+        np.add.at(sums, label, np.repeat(fn, 3, axis=0))
+        length = np.linalg.norm(sums, axis=1)
+        ok = length > 0
+        sums[ok] /= length[ok, None]
+        out = sums[label]
+        # corners whose group has no area (all faces degenerate): use any face normal, else +z
+        bad = ~ok[label]
+        if bad.any():
+            fallback = np.repeat(self.face_normals, 3, axis=0)[bad]
+            fallback[np.abs(fallback).sum(1) == 0] = (0.0, 0.0, 1.0)
+            out[bad] = fallback
+        return out.reshape(nf, 3, 3)
+
+    def _corner_groups(self, smooth_edges: np.ndarray) -> np.ndarray:
+        """Label corners so that corners of one vertex joined across smooth edges share a label."""
+        e = smooth_edges
+        f0, f1 = self.edge_faces[e, 0], self.edge_faces[e, 1]
+        links = []
+        for col in (0, 1):
+            v = self.edges[e, col]
+            c0 = 3 * f0 + np.argmax(self.faces[f0] == v[:, None], axis=1)
+            c1 = 3 * f1 + np.argmax(self.faces[f1] == v[:, None], axis=1)
+            links.append((c0, c1))
+        a = np.concatenate([l[0] for l in links])
+        b = np.concatenate([l[1] for l in links])
+        label = np.arange(3 * len(self.faces))
+        while True:  # hook-and-jump union find; converges in O(log valence) rounds
+            la, lb = label[a], label[b]
+            m = np.minimum(la, lb)
+            new = label.copy()
+            np.minimum.at(new, la, m)
+            np.minimum.at(new, lb, m)
+            new = new[new]
+            new = new[new]
+            if np.array_equal(new, label):
+                break
+            label = new
+        label = label[label]
+        _, dense = np.unique(label, return_inverse=True)
+        return dense.reshape(-1)
+
+    # --- summaries -----------------------------------------------------------------------
+    def component_count(self) -> int:
+        """Connected components through shared edges (uses scipy; for ``npr info``)."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        e = self.edges
+        n = len(self.vertices)
+        graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
+        _, labels = connected_components(graph, directed=False)
+        return int(len(np.unique(labels[np.unique(self.faces)])))

@@ -1,0 +1,173 @@
+"""The render pipeline: stages that run only when some output needs them, once each.
+
+Each stage is a cached property; asking for ``strokes`` pulls in exactly the stages it depends
+on, and every stage that runs is timed in :class:`Stats` under its name, so ``--stats`` shows
+what ran. Extending the renderer means adding a stage here, not a second pipeline.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property, wraps
+
+import numpy as np
+
+from . import features as ft
+from .camera import Camera
+from .chains import Polylines, chain_segments, clip_polylines, view_planes
+from .mesh import Mesh
+from .stats import Stats
+from .strokes import Stroke, build_strokes
+from .visibility import Projected, assign_qi, elementary_segments, split_points
+
+INTERSECTION_TOL_PX = 1e-6
+CREASE_CONTRAST = 2.0      # a crease is this many times sharper than its faces' other edges
+CREASE_MIN_EDGES = 4       # shorter crease chains are noise
+CREASE_MIN_LENGTH = 0.02   # ... or shorter than this fraction of the bounding-box diagonal
+
+
+@dataclass
+class Features:
+    """What to extract. types: line types wanted; silhouette: None = automatic (only along
+    creases, where normals are split and no smooth contour can run), True = every mesh
+    silhouette edge, False = none."""
+
+    types: tuple[str, ...] = ("contour", "boundary", "crease", "silhouette")
+    crease_angle: float = 30.0
+    silhouette: bool | None = None
+    hidden_needed: bool = False
+
+
+def stage(fn):
+    """Cache a pipeline stage and time it under its name the first time it runs."""
+    name = fn.__name__
+
+    @wraps(fn)
+    def run(self):
+        with self.stats.stage(name):
+            return fn(self)
+
+    return cached_property(run)
+
+
+@dataclass
+class Pipeline:
+    mesh: Mesh
+    camera: Camera
+    features: Features = field(default_factory=Features)
+    stats: Stats = field(default_factory=Stats)
+    caster: object = None  # a RayCaster to reuse (frame sequences); built on demand otherwise
+
+    def wants(self, kind: str) -> bool:
+        return kind in self.features.types
+
+    # --- object space -------------------------------------------------------------------
+    @stage
+    def corner_normals(self) -> np.ndarray:
+        return self.mesh.corner_normals(self.crease_edges)
+
+    @stage
+    def crease_edges(self) -> np.ndarray:
+        """Sharp edges that are real creases: sharper than their neighbours (not scan noise)
+        and in chains of at least CREASE_MIN_EDGES edges and CREASE_MIN_LENGTH of the diagonal."""
+        ids = self.mesh.crease_edges(self.features.crease_angle, CREASE_CONTRAST)
+        if len(ids) == 0:
+            return ids
+        seg = ft.edge_segments(self.mesh, ids, "crease", self.camera)
+        pl = chain_segments(seg)
+        pieces = np.diff(pl.offsets) - 1
+        step = np.linalg.norm(np.diff(pl.points, axis=0), axis=1)
+        csum = np.concatenate([[0.0], np.cumsum(step)])
+        length = csum[pl.offsets[1:] - 1] - csum[pl.offsets[:-1]]
+        good = (pieces >= CREASE_MIN_EDGES) & (length >= CREASE_MIN_LENGTH * self.mesh.diagonal)
+        po = pl.piece_offsets()
+        keep = np.repeat(good, pieces)
+        self.stats.count("crease_edges_dropped_as_noise", len(ids) - int(keep.sum()))
+        del po
+        return np.sort(ids[pl.piece_seg[keep]])
+
+    @stage
+    def contours(self) -> ft.Segments:
+        seg = ft.contour_segments(self.mesh, self.corner_normals, self.camera)
+        self.stats.count("contour_segments", len(seg))
+        return seg
+
+    @stage
+    def silhouettes(self) -> np.ndarray:
+        edges = ft.silhouette_edges(self.mesh, self.camera)
+        if self.features.silhouette is None:
+            edges = np.intersect1d(edges, self.crease_edges, assume_unique=True)
+        return edges
+
+    @stage
+    def edge_features(self) -> ft.Segments:
+        """Boundary, crease and silhouette edges; an edge in several types is drawn once."""
+        taken = np.zeros(len(self.mesh.edges), bool)
+        parts = []
+        for kind in ft.EDGE_TYPE_PRIORITY:
+            if not self.wants(kind) or (kind == "silhouette" and self.features.silhouette is False):
+                continue
+            ids = {"silhouette": lambda: self.silhouettes, "boundary": lambda: self.mesh.boundary_edges,
+                   "crease": lambda: self.crease_edges}[kind]()
+            ids = ids[~taken[ids]]
+            taken[ids] = True
+            seg = ft.edge_segments(self.mesh, ids, kind, self.camera)
+            self.stats.count(f"{kind}_segments", len(seg))
+            parts.append(seg)
+        return ft.Segments.concat(parts)
+
+    @stage
+    def segments(self) -> ft.Segments:
+        parts = [self.contours] if self.wants("contour") else []
+        if any(self.wants(k) for k in ft.EDGE_TYPE_PRIORITY):
+            parts.append(self.edge_features)
+        return ft.Segments.concat(parts)
+
+    @stage
+    def chains(self) -> Polylines:
+        pl = chain_segments(self.segments)
+        self.stats.count("chains", len(pl))
+        return pl
+
+    # --- image space --------------------------------------------------------------------
+    @stage
+    def projected(self) -> Projected:
+        pl = clip_polylines(self.chains, view_planes(self.camera, self.mesh.diagonal))
+        xy, depth = self.camera.project(pl.points)
+        return Projected(pl, xy, depth)
+
+    @stage
+    def split(self):
+        br_chain, br_u, n_int = split_points(self.projected, self.segments, INTERSECTION_TOL_PX)
+        self.stats.count("intersections", n_int)
+        return br_chain, br_u
+
+    @stage
+    def elementary(self):
+        el = elementary_segments(self.projected, *self.split)
+        self.stats.count("elementary_segments", len(el.chain))
+        return el
+
+    @stage
+    def ray_caster(self):
+        if self.caster is None:
+            from .raycast import RayCaster
+            self.caster = RayCaster(self.mesh)
+        return self.caster
+
+    @stage
+    def visibility(self) -> np.ndarray:
+        caster = self.ray_caster
+        before = caster.rays_cast
+        qi = assign_qi(self.projected, self.segments, self.elementary, caster, self.camera)
+        self.stats.count("rays", caster.rays_cast - before)
+        self.stats.count("rays_visibility", caster.rays_cast - before)
+        return qi
+
+    @stage
+    def strokes(self) -> list[Stroke]:
+        out = build_strokes(self.projected, self.segments, self.elementary, self.visibility,
+                            self.camera.ortho, self.mesh.face_object)
+        self.stats.count("strokes", len(out))
+        self.stats.count("strokes_hidden", sum(1 for s in out if s.qi > 0))
+        return out

@@ -1,0 +1,55 @@
+"""PNG output: the SVG's geometry, filled at 4x and box-filtered down (anti-aliasing)."""
+
+from __future__ import annotations
+
+import numpy as np
+from PIL import Image, ImageDraw
+
+from .outline import stroke_polygons
+from .style import color_rgb
+from .styling import Layer
+
+SUPERSAMPLE = 4
+
+
+def _polys(mark, width_override):
+    w = mark.width if width_override is None else np.full(len(mark.xy), width_override)
+    return stroke_polygons(mark.xy, w, closed=mark.closed, cap=mark.cap)
+
+
+def render_png(layers: list[Layer], width: int, height: int, background: str | None,
+               plotter_pen_px: float | None = None) -> Image.Image:
+    """RGBA image (opaque when there is a background)."""
+    s = SUPERSAMPLE
+    if background:
+        bg = np.array(color_rgb(background)) * 255.0
+        base = np.empty((height, width, 4), np.float64)
+        base[..., :3], base[..., 3] = bg, 255.0
+    else:
+        base = np.zeros((height, width, 4), np.float64)
+    for layer in layers:
+        colour = Image.new("RGB", (width * s, height * s), (0, 0, 0))   # premultiplied
+        cover = Image.new("L", (width * s, height * s), 0)
+        dc, dm = ImageDraw.Draw(colour), ImageDraw.Draw(cover)
+        drew = False
+        for m in layer.marks:
+            polys = _polys(m, plotter_pen_px if layer.plotter else None)
+            a = float(m.alpha)
+            fill = tuple(int(round(255 * c * a)) for c in m.color)
+            alpha = int(round(255 * a))
+            for poly in polys:
+                pts = [(float(x) * s, float(y) * s) for x, y in poly]
+                if len(pts) >= 3:
+                    dc.polygon(pts, fill=fill)
+                    dm.polygon(pts, fill=alpha)
+                    drew = True
+        if not drew:
+            continue
+        c = np.asarray(colour.reduce(s), np.float64)
+        a = np.asarray(cover.reduce(s), np.float64) / 255.0
+        base[..., :3] = base[..., :3] * (1 - a[..., None]) + c
+        base[..., 3] = base[..., 3] * (1 - a) + 255.0 * a
+    alpha = base[..., 3:4] / 255.0
+    base[..., :3] = np.where(alpha > 0, base[..., :3] / np.maximum(alpha, 1e-12), 0.0)  # straight alpha
+    img = np.clip(np.round(base), 0, 255).astype(np.uint8)
+    return Image.fromarray(img, "RGBA")

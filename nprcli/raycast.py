@@ -1,0 +1,82 @@
+"""Embree ray casting: quantitative invisibility of points on the mesh.
+
+Embree works in float32, so the scene is recentred and scaled to unit size before the BVH is
+built; all ray arithmetic is done in those normalized units and converted back.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .camera import Camera
+from .mesh import Mesh
+
+SELF_EPS = 2e-5      # t_far shrink and re-cast step, in units of the scene diagonal
+MAX_LAYERS = 64      # at most this many surfaces counted along one ray
+
+
+class RayCaster:
+    """A BVH over ``mesh`` (built once, reused for every ray of a render or a frame sequence)."""
+
+    def __init__(self, mesh: Mesh):
+        from embreex import rtcore_scene
+        from embreex.mesh_construction import TriangleMesh
+
+        self.mesh = mesh
+        self.centre = 0.5 * (mesh.bounds[0] + mesh.bounds[1])
+        self.scale = 1.0 / mesh.diagonal
+        v = ((mesh.vertices - self.centre) * self.scale).astype(np.float32)
+        self.scene = rtcore_scene.EmbreeScene()
+        self._geometry = TriangleMesh(self.scene, v, mesh.faces.astype(np.int32))
+        self.rays_cast = 0
+
+    def to_local(self, p: np.ndarray) -> np.ndarray:
+        return (p - self.centre) * self.scale
+
+    def first_hit(self, origins: np.ndarray, dirs: np.ndarray, tmax: np.ndarray):
+        """Nearest hits of rays given in normalized units. Returns (t (N,), face (N,), -1 = miss)."""
+        self.rays_cast += len(origins)
+        if len(origins) == 0:
+            return np.zeros(0), np.zeros(0, np.int64)
+        res = self.scene.run(origins.astype(np.float32), dirs.astype(np.float32),
+                             dists=tmax.astype(np.float32).copy(), output=1)
+        face = res["primID"].astype(np.int64)
+        t = res["tfar"].astype(np.float64)
+        return t, face
+
+    def count_occluders(self, points: np.ndarray, exclude_verts: np.ndarray, camera: Camera,
+                        eps: float = SELF_EPS) -> np.ndarray:
+        """Quantitative invisibility: surfaces crossed between the eye and each point.
+
+        points: (N, 3) world; exclude_verts: (N, K) vertex ids (-1 padded). Hits on faces that
+        touch any of these vertices are the point's own neighbourhood (an interpolated contour
+        grazes it) and are skipped, re-casting past them. Returns (N,) int32.
+        """
+        n = len(points)
+        qi = np.zeros(n, np.int32)
+        if n == 0:
+            return qi
+        back_off = 2.0 * self.mesh.diagonal
+        org, d, dist = camera.ray_origins(points, back_off)
+        org = self.to_local(org)
+        remaining = dist * self.scale - eps       # stop just short of the point itself
+        active = np.flatnonzero(remaining > 0)
+        faces = self.mesh.faces
+        for _ in range(MAX_LAYERS):
+            if len(active) == 0:
+                break
+            t, face = self.first_hit(org[active], d[active], np.maximum(remaining[active], 0))
+            hit = (face >= 0) & (t < remaining[active])
+            active, t, face = active[hit], t[hit], face[hit]
+            own = np.zeros(len(active), bool)
+            ex = exclude_verts[active]
+            fv = faces[face]
+            for k in range(ex.shape[1]):
+                col = ex[:, k:k + 1]
+                own |= ((fv == col) & (col >= 0)).any(axis=1)
+            qi[active] += ~own
+            step = t + eps
+            org[active] += d[active] * step[:, None]
+            remaining[active] -= step
+            active = active[remaining[active] > 0]
+        return qi

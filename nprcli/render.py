@@ -1,0 +1,164 @@
+"""One render, from a model file and a style to output files: the library entry point the CLI
+(and batch jobs) call. Reads like the pipeline it runs."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .atomic import write_atomic
+from .camera import Camera, orbit_camera
+from .errors import NprError
+from .features import LINE_TYPES
+from .mesh import Mesh
+from .mesh_io import load_objects
+from .pipeline import Features, Pipeline
+from .stats import Stats
+from .style import Dash, LineSet, Select, Style, style_hash
+from .styling import build_layers, needed_data, point_attributes
+
+FORMATS = ("svg", "png", "json")
+
+
+@dataclass
+class CameraSpec:
+    """Camera flags as given; unset fields are chosen to fit the model."""
+
+    view: tuple[float, float] | None = None
+    eye: tuple | None = None
+    target: tuple | None = None
+    up: tuple = (0.0, 1.0, 0.0)
+    fov: float = 30.0
+    ortho: bool = False
+    margin: float | None = None
+
+
+@dataclass
+class RenderRequest:
+    model: str
+    outputs: list[tuple[str, str]]             # (path, format)
+    style: Style = field(default_factory=Style)
+    camera: CameraSpec = field(default_factory=CameraSpec)
+    size: tuple[int, int] | None = None
+    lines: list[str] | None = None
+    hidden: bool = False
+    seed: int | None = None
+
+
+def format_of(path: str, fmt: str | None) -> str:
+    if fmt:
+        return fmt
+    ext = Path(path).suffix.lower().lstrip(".")
+    if ext not in FORMATS:
+        raise NprError(f"{path}: cannot tell the output format from '.{ext}' (use .svg, .png, .json or --format)")
+    return ext
+
+
+def effective_style(req: RenderRequest) -> Style:
+    """Apply CLI overrides (--lines, --hidden) to the style: CLI > style file > defaults."""
+    style = req.style
+    sets = list(style.line_sets)
+    if req.lines:
+        sets = [dataclasses.replace(ls, select=dataclasses.replace(ls.select, types=list(req.lines)))
+                for ls in sets]
+    if req.hidden and not any(ls.select.visibility != "visible" or ls.select.qi for ls in sets):
+        first = sets[0]
+        sets.append(LineSet(name="hidden", select=Select(types=list(first.select.types), visibility="hidden"),
+                            color="#808080", thickness=max(0.5, 0.6 * first.thickness), cap="butt",
+                            dash=Dash(4.0, 3.0), pen=first.pen + 1))
+    return dataclasses.replace(style, line_sets=sets)
+
+
+def make_camera(spec: CameraSpec, mesh: Mesh, width: int, height: int, margin: float) -> Camera:
+    if spec.eye is not None:
+        target = spec.target if spec.target is not None else 0.5 * (mesh.bounds[0] + mesh.bounds[1])
+        cam = Camera(np.array(spec.eye, float), np.array(target, float), np.array(spec.up, float),
+                     width, height, spec.fov, spec.ortho)
+        if spec.ortho:  # fit the orthographic extent around the given view
+            c = (mesh.vertices - cam.target) @ cam.rotation.T
+            half = max(np.abs(c[:, 1]).max(), np.abs(c[:, 0]).max() * height / width) / max(1e-6, 1 - 2 * margin)
+            cam.ortho_height = 2 * max(half, 1e-12 * mesh.diagonal)
+        return cam
+    view = spec.view if spec.view is not None else (35.0, 20.0)
+    return orbit_camera(mesh.vertices, width, height, view, spec.fov, spec.ortho, margin,
+                        up=spec.up, target=spec.target)
+
+
+def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = None) -> dict:
+    """Run one render and write every requested output atomically. Returns the stats dict."""
+    stats = stats or Stats()
+    style = effective_style(req)
+    for ls in style.line_sets:
+        for t in ls.select.types:
+            if t not in LINE_TYPES:
+                raise NprError(f"--lines: unknown line type '{t}' (known: {', '.join(LINE_TYPES)})")
+    if mesh is None:
+        with stats.stage("load"):
+            mesh = Mesh.from_objects(load_objects(req.model))
+    stats.count("faces", len(mesh.faces))
+    stats.count("vertices", len(mesh.vertices))
+    width, height = req.size or style.page.size or (1024, 1024)
+    margin = req.camera.margin if req.camera.margin is not None else style.page.margin
+    try:
+        camera = make_camera(req.camera, mesh, int(width), int(height), margin)
+    except ValueError as exc:
+        raise NprError(f"{req.model}: bad camera ({exc})") from None
+    types = tuple(sorted({t for ls in style.line_sets for t in ls.select.types}, key=LINE_TYPES.index))
+    need = needed_data(style)
+    pipe = Pipeline(mesh, camera, Features(types, style.features.crease_angle, style.features.silhouette,
+                                           "hidden" in need), stats)
+    strokes = pipe.strokes
+    seed = req.seed if req.seed is not None else (style.seed or 0)
+    plotter = style.plotter.enabled
+    with stats.stage("style"):
+        layers = build_layers(style, strokes, camera, seed, plotter)
+    stats.count("marks", sum(len(l.marks) for l in layers))
+    pen_px = style.plotter.pen_width / 25.4 * style.page.dpi if plotter else None
+    meta = {"generator": f"npr {__version__}", "model": Path(req.model).name, "style": style.name,
+            "style_hash": style_hash(style), "seed": seed}
+    for path, fmt in req.outputs:
+        with stats.stage(f"write_{fmt}"):
+            data = _encode(fmt, layers, strokes, style, camera, int(width), int(height), meta, pen_px)
+            write_atomic(path, data)
+    return stats.as_dict()
+
+
+def _encode(fmt, layers, strokes, style, camera, width, height, meta, pen_px) -> bytes:
+    if fmt == "svg":
+        from .svg_out import write_svg
+        return write_svg(layers, width, height, style.page.dpi, style.page.background, meta,
+                         pen_px).encode()
+    if fmt == "png":
+        import io
+
+        from .png_out import render_png
+        img = render_png(layers, width, height, style.page.background, pen_px)
+        buf = io.BytesIO()
+        img.save(buf, format="PNG")
+        return buf.getvalue()
+    from .json_out import drawing_json
+    from .styling import depth_range, selects
+    drange = depth_range(strokes)
+    styled = {}
+    for i, s in enumerate(strokes):
+        for ls in style.line_sets:
+            if selects(ls, s):
+                w, c = point_attributes(ls, s, np.arange(len(s.xy)), s.xy, camera, drange)
+                styled[i] = {"line_set": ls.name, "width": np.round(w, 4).tolist(),
+                             "color": "#%02x%02x%02x" % tuple(int(round(255 * v)) for v in c[0])}
+                break
+    return drawing_json(strokes, width, height, styled, meta).encode()
+
+
+def write_stats(dest: str, stats: dict) -> None:
+    text = json.dumps(stats, indent=2) + "\n"
+    if dest == "-":
+        import sys
+        sys.stdout.write(text)
+    else:
+        write_atomic(dest, text.encode())

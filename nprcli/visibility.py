@@ -1,0 +1,123 @@
+"""Splitting projected chains into elementary segments and giving each one QI by one ray.
+
+Visibility along a curve can only change where, in the image, it passes behind another feature
+curve (a 2D intersection), where it meets a boundary (a T-junction, also an intersection) or at
+a cusp of a contour (where the carrying face turns from front- to back-facing). Between those
+points it is constant, so one ray toward an interior point decides a whole elementary segment.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .chains import Polylines
+from .features import TYPE_CODE, Segments
+from .sweep import find_intersections
+
+U_EPS = 1e-9  # chain-parameter tolerance when merging split points
+
+
+@dataclass
+class Projected:
+    """Chains in the image. xy: (N, 2) pixels; depth: (N,) camera depth of each point."""
+
+    lines: Polylines
+    xy: np.ndarray
+    depth: np.ndarray
+
+    def piece_arrays(self):
+        """(piece start point (P,), piece chain (P,), local piece index (P,))."""
+        pl = self.lines
+        counts = np.diff(pl.offsets) - 1
+        chain = np.repeat(np.arange(len(pl)), counts)
+        po = pl.piece_offsets()
+        local = np.arange(len(chain)) - po[chain]
+        return pl.offsets[chain] + local, chain, local
+
+
+@dataclass
+class Elementary:
+    """E elementary segments: chain (E,), u0/u1 (E,) chain parameters (piece index + t, where t is
+    the image-space fraction along the piece), mid_piece (E,) global piece id and mid_t (E,)."""
+
+    chain: np.ndarray
+    u0: np.ndarray
+    u1: np.ndarray
+    mid_piece: np.ndarray
+    mid_t: np.ndarray
+
+
+def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool = False):
+    """Break points as (chain (B,), u (B,)) and the number of 2D intersections found."""
+    pl = proj.lines
+    start, chain, local = proj.piece_arrays()
+    a, b = proj.xy[start], proj.xy[start + 1]
+    counts = np.diff(pl.offsets) - 1
+    closed = pl.closed
+
+    def neighbours(i, j):
+        same = chain[i] == chain[j]
+        d = np.abs(local[i] - local[j])
+        wrap = closed[chain[i]] & (d == counts[chain[i]] - 1)
+        return same & ((d == 1) | wrap | (d == 0))
+
+    ii, jj, ti, tj = find_intersections(a, b, tol, skip=neighbours, brute_force=brute_force)
+    br_chain = [chain[ii], chain[jj]]
+    br_u = [local[ii] + ti, local[jj] + tj]
+    # cusps: contour pieces whose carrying face flips between front- and back-facing
+    front = seg.front[pl.piece_seg]
+    is_contour = pl.kind[chain] == TYPE_CODE["contour"]
+    prev = np.flatnonzero((local > 0) & is_contour[:] & (front != np.roll(front, 1)))
+    br_chain.append(chain[prev]); br_u.append(local[prev].astype(np.float64))
+    # chain ends
+    n_chain = len(pl)
+    br_chain += [np.arange(n_chain), np.arange(n_chain)]
+    br_u += [np.zeros(n_chain), counts.astype(np.float64)]
+    return np.concatenate(br_chain), np.concatenate(br_u), len(ii)
+
+
+def elementary_segments(proj: Projected, br_chain: np.ndarray, br_u: np.ndarray) -> Elementary:
+    """Cut every chain at its break points into elementary segments."""
+    order = np.lexsort((br_u, br_chain))
+    c, u = br_chain[order], br_u[order]
+    keep = np.concatenate([[True], (c[1:] != c[:-1]) | (u[1:] - u[:-1] > U_EPS)])
+    c, u = c[keep], u[keep]
+    same = c[1:] == c[:-1]
+    chain, u0, u1 = c[:-1][same], u[:-1][same], u[1:][same]
+    mid = 0.5 * (u0 + u1)
+    counts = np.diff(proj.lines.offsets) - 1
+    piece_local = np.minimum(np.floor(mid).astype(np.int64), counts[chain] - 1)
+    mid_t = mid - piece_local
+    mid_piece = proj.lines.piece_offsets()[chain] + piece_local
+    return Elementary(chain, u0, u1, mid_piece, mid_t)
+
+
+def point_on_piece(proj: Projected, piece: np.ndarray, t: np.ndarray, ortho: bool):
+    """3D point, normal and depth at image fraction t along pieces (perspective-correct)."""
+    start = piece_start_points(proj, piece)
+    p0, p1 = proj.lines.points[start], proj.lines.points[start + 1]
+    n0, n1 = proj.lines.normals[start], proj.lines.normals[start + 1]
+    z0, z1 = proj.depth[start], proj.depth[start + 1]
+    if ortho:
+        t3 = t
+    else:
+        den = (1 - t) * z1 + t * z0
+        t3 = np.where(den > 0, t * z0 / np.where(den > 0, den, 1), t)
+    t3 = np.clip(t3, 0.0, 1.0)
+    return (p0 + t3[:, None] * (p1 - p0), n0 + t3[:, None] * (n1 - n0),
+            z0 + t3 * (z1 - z0))
+
+
+def piece_start_points(proj: Projected, piece: np.ndarray) -> np.ndarray:
+    po = proj.lines.piece_offsets()
+    chain = np.searchsorted(po, piece, side="right") - 1
+    return proj.lines.offsets[chain] + (piece - po[chain])
+
+
+def assign_qi(proj: Projected, seg: Segments, el: Elementary, caster, camera) -> np.ndarray:
+    """One ray per elementary segment; returns (E,) int32 QI."""
+    pts, _, _ = point_on_piece(proj, el.mid_piece, el.mid_t, camera.ortho)
+    exclude = seg.verts[proj.lines.piece_seg[el.mid_piece]]
+    return caster.count_occluders(pts, exclude, camera)

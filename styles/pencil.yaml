@@ -1,0 +1,21 @@
+# pencil: soft graphite look. Strokes taper at both ends, their grey level
+# follows the lighting (lit parts lighter), and a little jitter makes the
+# thickness and path slightly uneven.
+name: pencil
+description: Tapered dark-grey strokes, shaded by lighting, lightly jittered.
+line_sets:
+  - name: pencil
+    color: "#3a3a3a"
+    thickness: 1.6
+    pressure:
+      shape: taper
+      min: 0.25
+    lighting:
+      direction: [-1.0, 1.0, 1.0]
+      mode: brightness
+      lit: 0.6
+      unlit: 0.0
+    jitter:
+      thickness: 0.15
+      amplitude: 0.4
+      wavelength: 30

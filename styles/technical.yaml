@@ -1,0 +1,22 @@
+# technical: engineering-drawing look. Uniform 1.2 px black visible lines,
+# plus hidden lines drawn thin, grey and dashed.
+name: technical
+description: Uniform black visible lines and dashed grey hidden lines.
+line_sets:
+  - name: visible
+    select:
+      types: [contour, silhouette, boundary, crease]
+      visibility: visible
+    color: black
+    thickness: 1.2
+    cap: butt
+  - name: hidden
+    select:
+      types: [contour, silhouette, boundary, crease]
+      visibility: hidden
+    color: "#808080"
+    thickness: 0.7
+    cap: butt
+    dash:
+      dash: 5
+      gap: 3

@@ -21,14 +21,28 @@ def _weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarr
     lo, hi = vertices.min(0), vertices.max(0)
     diag = float(np.linalg.norm(hi - lo)) or 1.0
     q = np.round((vertices - lo) / (diag * WELD_RELATIVE)).astype(np.int64)
-    _, first, inverse = np.unique(q, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.reshape(-1)
+    first, inverse = unique_rows(q)
     order = np.argsort(first, kind="stable")  # keep first-seen order: deterministic and stable ids
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
     used_vertices = vertices[first[order]]
     new_faces = rank[inverse][faces]
     return used_vertices, new_faces, len(vertices) - len(used_vertices)
+
+
+def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Like ``np.unique(a, axis=0, return_index=True, return_inverse=True)`` for (N, K) ints,
+    via lexsort (several times faster). Returns (first index of each group, group of each row)."""
+    if len(a) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    order = np.lexsort(a.T[::-1])
+    s = a[order]
+    new = np.concatenate([[True], np.any(s[1:] != s[:-1], axis=1)])
+    group_sorted = np.cumsum(new) - 1
+    inverse = np.empty(len(a), np.int64)
+    inverse[order] = group_sorted
+    first = order[new]  # lexsort is stable: the first row of each group in input order
+    return first, inverse
 
 
 @dataclass
@@ -74,8 +88,7 @@ class Mesh:
             report.degenerate_dropped += int((~ok).sum())
             f = f[ok]
             if len(f):
-                key = np.sort(f, axis=1)
-                _, first = np.unique(key, axis=0, return_index=True)
+                first, _ = unique_rows(np.sort(f, axis=1))
                 first.sort()
                 report.duplicate_faces_dropped += len(f) - len(first)
                 f = f[first]

@@ -9,6 +9,7 @@ are flattened with their node transforms and each geometry stays a separate obje
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -97,45 +98,78 @@ def _fan(polys: list[list[int]]) -> np.ndarray:
     return np.concatenate(tris)
 
 
+def _numbers(lines: list[str], dtype) -> tuple[np.ndarray, np.ndarray]:
+    """Parse whitespace-separated numbers of many lines at C speed.
+
+    Returns (values (T,), tokens per line (L,)). Tokens are counted from the bytes, so there is
+    no Python loop over lines.
+    """
+    if not lines:
+        return np.zeros(0, dtype), np.zeros(0, np.int64)
+    joined = "\n".join(lines)
+    b = np.frombuffer(joined.encode("ascii", "replace"), np.uint8)
+    space = (b == 32) | (b == 9) | (b == 13)
+    newline = b == 10
+    sep = space | newline
+    starts = ~sep & np.concatenate([[True], sep[:-1]])
+    line_of = np.cumsum(newline)
+    counts = np.bincount(line_of[starts], minlength=len(lines))
+    text = joined.split()
+    values = np.array(text, dtype=np.float64 if dtype is float else np.int64) if text else np.zeros(0, dtype)
+    return values, counts
+
+
 def _read_obj(p: Path) -> list[RawObject]:
     text = p.read_bytes().decode("utf-8")
-    vert_lines: list[str] = []
-    # (object name, list of polygons as raw token lists)
-    objects: list[tuple[str, list[list[str]]]] = [(p.stem, [])]
-    for line in text.splitlines():
-        if line.startswith("v "):
-            vert_lines.append(line[2:])
-        elif line.startswith("f "):
-            objects[-1][1].append(line[2:].split())
-        elif line.startswith("o "):
-            label = line[2:].strip() or f"object{len(objects)}"
-            if objects[-1][1]:
-                objects.append((label, []))
-            else:
-                objects[-1] = (label, [])
-    if not vert_lines:
-        vertices = np.zeros((0, 3))
+    lines = text.splitlines()
+    vert_lines = [ln[2:] for ln in lines if ln.startswith("v ")]
+    face_lines, breaks = [], []  # breaks: (number of face lines before an 'o', name)
+    for ln in lines:
+        if ln.startswith("f "):
+            face_lines.append(ln[2:])
+        elif ln.startswith("o "):
+            breaks.append((len(face_lines), ln[2:].strip()))
+    v, vcount = _numbers(vert_lines, float)
+    if len(vcount) and vcount.min() < 3:
+        raise NprError(f"{p}: corrupt OBJ file (a 'v' line has fewer than 3 coordinates)")
+    if len(vcount) and (vcount == vcount[0]).all():
+        vertices = v.reshape(len(vcount), -1)[:, :3]
     else:
-        rows = [ln.split() for ln in vert_lines]
-        width = min(len(r) for r in rows)
-        if width < 3:
-            raise NprError(f"{p}: corrupt OBJ file (a 'v' line has fewer than 3 coordinates)")
-        if all(len(r) == width for r in rows):
-            vertices = np.array(rows, dtype=np.float64)[:, :3]
-        else:
-            vertices = np.array([r[:3] for r in rows], dtype=np.float64)
+        ends = np.cumsum(vcount)
+        first = ends - vcount
+        vertices = np.stack([v[first], v[first + 1], v[first + 2]], axis=1) if len(vcount) else np.zeros((0, 3))
+    stripped = [re.sub(r"/\S*", "", ln) for ln in face_lines] if any("/" in ln for ln in face_lines[:1000] + face_lines[-10:]) else face_lines
+    if stripped is face_lines and any("/" in ln for ln in face_lines):
+        stripped = [re.sub(r"/\S*", "", ln) for ln in face_lines]
+    idx, fcount = _numbers(stripped, int)
     nv = len(vertices)
+    idx = np.where(idx > 0, idx - 1, nv + idx)
+    # objects: split the face lines at 'o' statements
+    cuts = [(0, p.stem)] + [(k, name or f"object{i + 1}") for i, (k, name) in enumerate(breaks)]
+    cuts.append((len(face_lines), ""))
+    line_start = np.concatenate([[0], np.cumsum(fcount)])
     result = []
-    for label, polys_raw in objects:
-        if not polys_raw:
+    for (a, name), (b, _) in zip(cuts[:-1], cuts[1:]):
+        if b <= a:
             continue
-        polys = []
-        for tokens in polys_raw:
-            idx = [int(t.split("/", 1)[0]) for t in tokens]
-            polys.append([i - 1 if i > 0 else nv + i for i in idx])
-        faces = _fan(polys)
-        result.append(RawObject(label, vertices, faces))
+        faces = _fan_flat(idx[line_start[a]:line_start[b]], fcount[a:b])
+        if len(faces):
+            result.append(RawObject(name, vertices, faces))
+    if len(result) == 1 and len(cuts) > 2:
+        result[0].name = result[0].name
     return [_compact(o) for o in result] if len(result) > 1 else result
+
+
+def _fan_flat(idx: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Fan-triangulate polygons given as a flat index array and vertices per polygon."""
+    ok = counts >= 3
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])[ok]
+    counts = counts[ok]
+    ntri = counts - 2
+    poly = np.repeat(np.arange(len(counts)), ntri)
+    k = np.arange(int(ntri.sum())) - np.repeat(np.cumsum(ntri) - ntri, ntri)
+    base = start[poly]
+    return np.stack([idx[base], idx[base + k + 1], idx[base + k + 2]], axis=1).astype(np.int64)
 
 
 def _compact(o: RawObject) -> RawObject:

@@ -1,0 +1,119 @@
+"""`make bench`: end-to-end time, stage split, sweep vs brute force, ray throughput.
+
+Timings are medians of repeated runs on this machine; nothing here fails on timing.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = Path(os.environ.get("NPR_MODELS", ROOT.parent / "shared" / "models"))
+NPR = str(Path(sys.executable).parent / "npr")
+
+
+def timed_process(args: list[str], repeat: int = 5) -> tuple[float, dict]:
+    """Median wall time of the whole `npr` process, and the stats of the last run."""
+    times, stats = [], {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeat):
+            stats_path = Path(tmp) / "stats.json"
+            t0 = time.perf_counter()
+            subprocess.run([NPR, *args, "--stats", str(stats_path)], check=True)
+            times.append(time.perf_counter() - t0)
+            stats = json.loads(stats_path.read_text())
+    return statistics.median(times), stats
+
+
+def end_to_end() -> None:
+    print("## End to end: stanford-bunny.obj -> SVG (1024x1024, default style, visibility on)")
+    with tempfile.TemporaryDirectory() as tmp:
+        t, stats = timed_process(["render", str(MODELS / "stanford-bunny.obj"), "-o", f"{tmp}/b.svg"])
+    print(f"process time (median of 5): {t:.3f} s   target < 0.8 s   (Freestyle ~1.5 s)")
+    total = sum(stats["stages"].values())
+    print(f"{'stage':22s} {'seconds':>8s} {'share':>6s}")
+    for k, v in stats["stages"].items():
+        print(f"{k:22s} {v:8.4f} {100 * v / total:5.1f}%")
+    print(f"{'(python + imports)':22s} {t - total:8.4f}")
+    print("counts:", ", ".join(f"{k}={v}" for k, v in stats["counts"].items()))
+    print()
+
+
+def sweep_vs_brute() -> None:
+    from nprcli.camera import orbit_camera
+    from nprcli.mesh import Mesh
+    from nprcli.mesh_io import load_objects
+    from nprcli.pipeline import Pipeline
+    from nprcli.sweep import find_intersections
+
+    print("## Sweep-line vs brute-force all pairs (same projected feature segments)")
+    print(f"{'model':18s} {'segments':>8s} {'hits':>6s} {'same':>5s} {'sweep s':>8s} {'brute s':>8s} {'ratio':>6s}")
+    for name in ("suzanne.obj", "spot.obj", "stanford-bunny.obj", "fandisk.obj"):
+        mesh = Mesh.from_objects(load_objects(MODELS / name))
+        pipe = Pipeline(mesh, orbit_camera(mesh.vertices, 1024, 1024))
+        proj = pipe.projected
+        start, chain, local = proj.piece_arrays()
+        a, b = proj.xy[start], proj.xy[start + 1]
+        res = {}
+        for brute in (False, True):
+            best = float("inf")
+            for _ in range(3):
+                t0 = time.perf_counter()
+                out = find_intersections(a, b, 1e-6, brute_force=brute)
+                best = min(best, time.perf_counter() - t0)
+            res[brute] = (best, out)
+        same = all(np.array_equal(x, y) for x, y in zip(res[False][1], res[True][1]))
+        ts, tb = res[False][0], res[True][0]
+        print(f"{name:18s} {len(a):8d} {len(res[False][1][0]):6d} {str(same):>5s} {ts:8.4f} {tb:8.4f} {tb / ts:6.1f}x")
+    print()
+
+
+def ray_throughput() -> None:
+    from nprcli.camera import orbit_camera
+    from nprcli.mesh import Mesh
+    from nprcli.mesh_io import load_objects
+    from nprcli.raycast import RayCaster
+
+    print("## Embree ray throughput (bunny, rays from the eye toward random surface points)")
+    mesh = Mesh.from_objects(load_objects(MODELS / "stanford-bunny.obj"))
+    cam = orbit_camera(mesh.vertices, 1024, 1024)
+    caster = RayCaster(mesh)
+    rng = np.random.default_rng(0)
+    n = 200_000
+    f = rng.integers(0, len(mesh.faces), n)
+    w = rng.dirichlet([1, 1, 1], n)
+    pts = np.einsum("ij,ijk->ik", w, mesh.vertices[mesh.faces[f]])
+    org, d, dist = cam.ray_origins(pts, 1.0)
+    o = caster.to_local(org)
+    t0 = time.perf_counter()
+    caster.first_hit(o, d, dist * caster.scale)
+    t1 = time.perf_counter()
+    ex = np.concatenate([mesh.faces[f], np.full((n, 0), -1)], axis=1)
+    caster.count_occluders(pts, ex, cam)
+    t2 = time.perf_counter()
+    print(f"first-hit rays: {n / (t1 - t0) / 1e6:.2f} M rays/s; full QI (re-cast past hits): "
+          f"{n / (t2 - t1) / 1e6:.2f} M points/s")
+    print()
+
+
+def main() -> None:
+    which = sys.argv[1:] or ["e2e", "sweep", "rays"]
+    if "e2e" in which:
+        end_to_end()
+    if "sweep" in which:
+        sweep_vs_brute()
+    if "rays" in which:
+        ray_throughput()
+
+
+if __name__ == "__main__":
+    main()

@@ -167,7 +167,7 @@ class Pipeline:
     @stage
     def strokes(self) -> list[Stroke]:
         out = build_strokes(self.projected, self.segments, self.elementary, self.visibility,
-                            self.camera.ortho, self.mesh.face_object)
+                            self.camera.ortho, self.mesh.face_object, self.features.hidden_needed)
         self.stats.count("strokes", len(out))
         self.stats.count("strokes_hidden", sum(1 for s in out if s.qi > 0))
         return out

@@ -110,13 +110,14 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
         raise NprError(f"{req.model}: bad camera ({exc})") from None
     types = tuple(sorted({t for ls in style.line_sets for t in ls.select.types}, key=LINE_TYPES.index))
     need = needed_data(style)
+    hidden = "hidden" in need or any(fmt == "json" for _, fmt in req.outputs)  # JSON lists every stroke
     pipe = Pipeline(mesh, camera, Features(types, style.features.crease_angle, style.features.silhouette,
-                                           "hidden" in need), stats)
+                                           hidden), stats)
     strokes = pipe.strokes
     seed = req.seed if req.seed is not None else (style.seed or 0)
     plotter = style.plotter.enabled
     with stats.stage("style"):
-        layers = build_layers(style, strokes, camera, seed, plotter)
+        layers = build_layers(style, strokes, camera, seed, plotter, stats)
     stats.count("marks", sum(len(l.marks) for l in layers))
     pen_px = style.plotter.pen_width / 25.4 * style.page.dpi if plotter else None
     meta = {"generator": f"npr {__version__}", "model": Path(req.model).name, "style": style.name,

@@ -30,8 +30,9 @@ class Stroke:
 
 
 def build_strokes(proj: Projected, seg: Segments, el: Elementary, qi: np.ndarray, ortho: bool,
-                  face_object: np.ndarray) -> list[Stroke]:
-    """Merge consecutive elementary segments with equal QI into strokes."""
+                  face_object: np.ndarray, hidden: bool = True) -> list[Stroke]:
+    """Merge consecutive elementary segments with equal QI into strokes; hidden ones (QI > 0)
+    only when ``hidden`` is set (nothing asks for them otherwise)."""
     strokes: list[Stroke] = []
     if len(el.chain) == 0:
         return strokes
@@ -51,15 +52,19 @@ def build_strokes(proj: Projected, seg: Segments, el: Elementary, qi: np.ndarray
         full = counts[c]
         if pl.closed[c]:
             if len(ks) == 1:
+                if runs[ks[0]][3] > 0 and not hidden:
+                    continue
                 strokes.append(_make(proj, seg, c, [(0.0, float(full))], runs[ks[0]][3], True, ortho, face_object))
                 continue
             first, last = runs[ks[0]], runs[ks[-1]]
-            if first[3] == last[3]:
+            if first[3] == last[3] and (first[3] == 0 or hidden):
                 spans = [(last[1], float(full)), (0.0, first[2])]
                 strokes.append(_make(proj, seg, c, spans, first[3], False, ortho, face_object))
                 ks = ks[1:-1]
         for k in ks:
             _, u0, u1, q = runs[k]
+            if q > 0 and not hidden:
+                continue
             strokes.append(_make(proj, seg, c, [(u0, u1)], q, False, ortho, face_object))
     return strokes
 

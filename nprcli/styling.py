@@ -122,7 +122,7 @@ def pressure_factor(ls: LineSet, u: np.ndarray) -> np.ndarray:
 
 
 def point_attributes(ls: LineSet, s: Stroke, idx: np.ndarray, xy: np.ndarray, camera: Camera,
-                     depth_range) -> tuple[np.ndarray, np.ndarray]:
+                     depth_range, stats=None) -> tuple[np.ndarray, np.ndarray]:
     """Width (N,) px and colour (N, 3) at the stroke points ``idx`` (xy = s.xy[idx]), before
     jitter and dashes: pressure, distance and lighting modifiers combined."""
     s_len = arc_length(xy)
@@ -133,7 +133,9 @@ def point_attributes(ls: LineSet, s: Stroke, idx: np.ndarray, xy: np.ndarray, ca
     bright_add = np.zeros(len(xy))
     if ls.pressure is not None:
         width *= pressure_factor(ls, u)
+    stats = stats or _NO_STATS
     if ls.distance is not None:
+        stats.count("depth_evaluations", len(idx))
         d = ls.distance
         near = d.near if d.near is not None else depth_range[0]
         far = d.far if d.far is not None else depth_range[1]
@@ -141,6 +143,7 @@ def point_attributes(ls: LineSet, s: Stroke, idx: np.ndarray, xy: np.ndarray, ca
         width *= d.thickness[0] + f * (d.thickness[1] - d.thickness[0])
         bright_add += d.brightness[0] + f * (d.brightness[1] - d.brightness[0])
     if ls.lighting is not None:
+        stats.count("lighting_evaluations", len(idx))
         lg = ls.lighting
         light = camera.rotation.T @ np.asarray(lg.direction, np.float64)
         light /= np.linalg.norm(light)
@@ -155,14 +158,22 @@ def point_attributes(ls: LineSet, s: Stroke, idx: np.ndarray, xy: np.ndarray, ca
     return width, color
 
 
-def shade_stroke(ls: LineSet, s: Stroke, camera: Camera, depth_range, rng) -> list[Mark]:
+class _NoStats:
+    def count(self, name, value):
+        pass
+
+
+_NO_STATS = _NoStats()
+
+
+def shade_stroke(ls: LineSet, s: Stroke, camera: Camera, depth_range, rng, stats=None) -> list[Mark]:
     """Apply one line set's modifiers to one stroke; returns its marks (several with dashes)."""
     idx = simplify(s.xy, ls.simplify)
     xy = s.xy[idx]
     s_len = arc_length(xy)
     if len(xy) < 2 or s_len[-1] < ls.min_length:
         return []
-    width, color = point_attributes(ls, s, idx, xy, camera, depth_range)
+    width, color = point_attributes(ls, s, idx, xy, camera, depth_range, stats)
     copies = 1
     jit = ls.jitter
     if rng is not None and jit is not None:
@@ -231,7 +242,7 @@ def depth_range(strokes: list[Stroke]) -> tuple[float, float]:
 
 
 def build_layers(style: Style, strokes: list[Stroke], camera: Camera, seed: int,
-                 plotter: bool) -> list[Layer]:
+                 plotter: bool, stats=None) -> list[Layer]:
     """Run every line set over the strokes. In plotter mode line sets with the same pen share a
     layer, widths are the pen width, and strokes are ordered to reduce pen-up travel."""
     drange = depth_range(strokes)
@@ -248,7 +259,9 @@ def build_layers(style: Style, strokes: list[Stroke], camera: Camera, seed: int,
             rng = None
             if ls.jitter is not None:
                 rng = np.random.default_rng([seed, li, si])
-            layer.marks += shade_stroke(ls, s, camera, drange, rng)
+                if stats is not None:
+                    stats.count("random_streams", 1)
+            layer.marks += shade_stroke(ls, s, camera, drange, rng, stats)
     out = list(layers.values())
     if plotter:
         for layer in out:

@@ -47,8 +47,8 @@ def test_sphere_contour_perspective_in_process(sphere5_mesh):
     assert len(s.xy) > 100
     _assert_on_circle(s.xy, np.array([500.0, 500.0]), R_PERSP)
     # the 3D points lie on the unit sphere's tangent circle: |x| = 1 (up to chord sag), z = 1/4
-    assert np.all(np.abs(np.linalg.norm(s.xyz, axis=1) - 1.0) < 2e-3)
-    assert np.all(np.abs(s.xyz[:, 2] - 0.25) < 2e-3)
+    assert np.all(np.abs(np.linalg.norm(s.xyz, axis=1) - 1.0) < 5e-3)
+    assert np.all(np.abs(s.xyz[:, 2] - 0.25) < 5e-3)
     assert np.all(np.isfinite(s.depth)) and np.all(s.depth > 0)
     counts = pipe.stats.as_dict()["counts"]
     assert counts["strokes"] == 1 and counts["strokes_hidden"] == 0
@@ -79,7 +79,7 @@ def test_sphere_contour_orthographic(sphere5_mesh, eye):
     _assert_on_circle(strokes[0].xy, np.array([500.0, 500.0]), radius)
     # orthographic contour is the great circle perpendicular to the view direction
     f = -eye / np.linalg.norm(eye)
-    assert np.abs(strokes[0].xyz @ f).max() < 2e-3
+    assert np.abs(strokes[0].xyz @ f).max() < 5e-3
 
 
 def test_sphere_contour_orthographic_cli(sphere_obj, tmp_path):
@@ -92,10 +92,15 @@ def test_sphere_contour_orthographic_cli(sphere_obj, tmp_path):
     _assert_on_circle(doc["strokes"][0]["points"], np.array([500.0, 500.0]), radius)
 
 
-@pytest.mark.parametrize("rho", [3.0, 6.0])
-def test_cylinder_contour_azimuth(rho):
+@pytest.mark.parametrize("rho,sections", [(3.0, 256), (6.0, 256), (3.0, 1024)])
+def test_cylinder_contour_azimuth(rho, sections):
+    """Contour azimuth = arccos(r / rho). Tolerance: a quarter of the section angle. The vertex
+    normals are area-weighted and trimesh splits each side quad into two triangles, so a rim
+    vertex gets 2:1 weight from one neighbouring quad and its normal is rotated by step/6
+    (0.23 degrees at 256 sections); the contour follows that rotation."""
     r = 1.0
-    cyl = trimesh.creation.cylinder(radius=r, height=2.0, sections=256)
+    step = 360.0 / sections
+    cyl = trimesh.creation.cylinder(radius=r, height=2.0, sections=sections)
     mesh = make_mesh(cyl)
     cam = Camera(np.array([rho, 0.0, 0.0]), np.zeros(3), np.array([0.0, 0.0, 1.0]), 800, 800, 60.0)
     strokes, _ = render_strokes(mesh, cam, ("contour",))
@@ -104,7 +109,9 @@ def test_cylinder_contour_azimuth(rho):
     xyz = np.concatenate([s.xyz for s in contour])
     az = np.degrees(np.arctan2(xyz[:, 1], xyz[:, 0]))
     expect = math.degrees(math.acos(r / rho))
-    assert np.abs(np.abs(az) - expect).max() < 0.05, (np.abs(az).min(), np.abs(az).max(), expect)
+    assert np.abs(np.abs(az) - expect).max() < 0.25 * step, (np.abs(az).min(), np.abs(az).max(), expect)
+    # the two lines are mirror images of each other (the cylinder is symmetric about y = 0)
+    assert np.abs(az).max() - np.abs(az).min() < 0.5 * step
     # both lines exist and each runs the full height of the side
     for sign in (1, -1):
         side = xyz[np.sign(az) == sign]

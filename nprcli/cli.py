@@ -79,9 +79,11 @@ def main():
 @click.option("--margin", type=click.FloatRange(0, 0.45), default=None, help="Margin as a fraction of the image (default 0.05).")
 @click.option("--lines", callback=_lines, help="Comma list of line types, e.g. contour,crease (overrides the style).")
 @click.option("--hidden", is_flag=True, help="Also draw hidden lines (grey, dashed, own layer).")
+@click.option("--tolerance", type=click.FloatRange(min=0), default=None,
+              help="Adaptive refinement near contours: max image-space error in px (default 0.25; 0 = off).")
 @click.option("--stats", "stats_dest", default=None, help="Write stage times and counts as JSON to PATH, or - for stdout.")
 def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, size, margin,
-           lines, hidden, stats_dest):
+           lines, hidden, tolerance, stats_dest):
     """Render MODEL (OBJ, OFF, PLY, STL, GLB, GLTF) to a line drawing.
 
     Line types: contour (smooth contours interpolated inside triangles), silhouette (mesh edges
@@ -98,7 +100,7 @@ def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, 
     cam = CameraSpec(view=view, eye=eye, target=target, up=up, fov=fov, ortho=ortho, margin=margin)
     if target is not None and eye is None and view is None:
         cam.view = None
-    req = RenderRequest(model, outs, st, cam, size, lines, hidden, seed)
+    req = RenderRequest(model, outs, st, cam, size, lines, hidden, seed, tolerance)
     stats = run(req)
     if stats_dest:
         write_stats(stats_dest, stats)

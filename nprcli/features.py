@@ -116,23 +116,23 @@ def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> 
                     f[faces], np.stack(keys, axis=1), front)
 
 
-def _smooth_edge_mask(mesh: Mesh, corner_normals: np.ndarray) -> np.ndarray:
-    """(E,) True where both faces of a two-face edge use the same corner normals on it."""
-    e = mesh.edges
-    f0, f1 = mesh.edge_faces[:, 0], mesh.edge_faces[:, 1]
-    ok = f1 >= 0
-    same = np.zeros(len(e), bool)
-    idx = np.flatnonzero(ok)
-    if len(idx) == 0:
-        return same
-    g0, g1 = f0[idx], f1[idx]
-    same[idx] = True
-    for col in (0, 1):
-        v = e[idx, col]
-        n0 = corner_normals[g0, np.argmax(mesh.faces[g0] == v[:, None], axis=1)]
-        n1 = corner_normals[g1, np.argmax(mesh.faces[g1] == v[:, None], axis=1)]
-        same[idx] &= np.all(n0 == n1, axis=1)
-    return same
+def _smooth_edge_mask(mesh: Mesh, corner_normals: np.ndarray, edges: np.ndarray | None = None) -> np.ndarray:
+    """(E,) True where both faces of a two-face edge use the same corner normals on it
+    (or (len(edges),) for the given edge ids)."""
+    h = mesh.edge_halfedges if edges is None else mesh.edge_halfedges[edges]
+    two = h[:, 1] >= 0
+    h0, h1 = h[:, 0], np.where(two, h[:, 1], h[:, 0])
+    cn = corner_normals.reshape(-1, 3)
+    flat = mesh.faces.reshape(-1)
+
+    def nxt(hh):  # the half-edge's end corner
+        return hh - hh % 3 + (hh % 3 + 1) % 3
+
+    a0, b0 = h0, nxt(h0)
+    same_dir = flat[h1] == flat[a0]
+    a1 = np.where(same_dir, h1, nxt(h1))
+    b1 = np.where(same_dir, nxt(h1), h1)
+    return two & np.all(cn[a0] == cn[a1], axis=1) & np.all(cn[b0] == cn[b1], axis=1)
 
 
 def silhouette_edges(mesh: Mesh, camera: Camera) -> np.ndarray:

@@ -146,17 +146,18 @@ class Mesh:
         half = np.stack([f, np.roll(f, -1, axis=1)], axis=2).reshape(-1, 2)  # (3F, 2), edge k = (f[k], f[k+1])
         key = np.sort(half, axis=1)
         packed = key[:, 0] * (len(self.vertices) + 1) + key[:, 1]
-        uniq, first, inverse, counts = np.unique(packed, return_index=True, return_inverse=True,
-                                                 return_counts=True)
-        edges = key[first]
+        order = np.argsort(packed, kind="stable")
+        sp = packed[order]
+        new = np.concatenate([[True], sp[1:] != sp[:-1]]) if len(sp) else np.zeros(0, bool)
+        start = np.flatnonzero(new)
+        counts = np.diff(np.concatenate([start, [len(sp)]]))
+        inverse = np.empty(len(packed), np.int64)
+        inverse[order] = np.cumsum(new) - 1
+        edges = key[order[start]]
         face_edges = inverse.reshape(-1, 3)
-        # first two faces of every edge, in face order
-        order = np.argsort(inverse, kind="stable")
-        start = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        face_of_half = order // 3
-        f0 = face_of_half[start]
-        f1 = np.where(counts >= 2, face_of_half[np.minimum(start + 1, len(order) - 1)], -1)
-        return edges, face_edges, counts, np.stack([f0, f1], axis=1)
+        h0 = order[start]
+        h1 = np.where(counts >= 2, order[np.minimum(start + 1, len(order) - 1)], -1)
+        return edges, face_edges, counts, np.stack([h0, h1], axis=1)
 
     @property
     def edges(self) -> np.ndarray:
@@ -172,9 +173,16 @@ class Mesh:
     def edge_face_count(self) -> np.ndarray:
         return self._edge_table[2]
 
-    @property
+    @cached_property
     def edge_faces(self) -> np.ndarray:
         """(E, 2) first two adjacent faces; -1 where the edge has one face."""
+        h = self._edge_table[3]
+        return np.where(h >= 0, h // 3, -1)
+
+    @property
+    def edge_halfedges(self) -> np.ndarray:
+        """(E, 2) half-edge ids 3*face + k of the first two faces (-1: none); face edge k runs
+        from corner k to corner k+1."""
         return self._edge_table[3]
 
     @cached_property
@@ -206,21 +214,12 @@ class Mesh:
     @cached_property
     def _winding_flipped(self) -> np.ndarray:
         """(E,) True where the two faces traverse the shared edge in the same direction."""
-        f0, f1 = self.edge_faces[:, 0], self.edge_faces[:, 1]
-        flipped = np.zeros(len(self.edges), bool)
-        two = np.flatnonzero(f1 >= 0)
-        a = self.edges[two, 0]
-        d0 = self._edge_direction(f0[two], two)
-        d1 = self._edge_direction(f1[two], two)
-        flipped[two] = d0 == d1
-        del a
-        return flipped
-
-    def _edge_direction(self, faces: np.ndarray, edges: np.ndarray) -> np.ndarray:
-        """+1 where face traverses edge from edges[:,0] to edges[:,1], else -1."""
-        k = np.argmax(self.face_edges[faces] == edges[:, None], axis=1)
-        start = self.faces[faces, k]
-        return np.where(start == self.edges[edges, 0], 1, -1)
+        h = self.edge_halfedges
+        two = h[:, 1] >= 0
+        flat = self.faces.reshape(-1)
+        start0 = flat[h[:, 0]]
+        start1 = flat[np.where(two, h[:, 1], 0)]
+        return two & (start0 == start1)
 
     def crease_edges(self, angle_deg: float, contrast: float = 0.0) -> np.ndarray:
         """Ids of two-face edges whose dihedral angle exceeds ``angle_deg``.
@@ -270,16 +269,13 @@ class Mesh:
 
     def _corner_groups(self, smooth_edges: np.ndarray) -> np.ndarray:
         """Label corners so that corners of one vertex joined across smooth edges share a label."""
-        e = smooth_edges
-        f0, f1 = self.edge_faces[e, 0], self.edge_faces[e, 1]
-        links = []
-        for col in (0, 1):
-            v = self.edges[e, col]
-            c0 = 3 * f0 + np.argmax(self.faces[f0] == v[:, None], axis=1)
-            c1 = 3 * f1 + np.argmax(self.faces[f1] == v[:, None], axis=1)
-            links.append((c0, c1))
-        a = np.concatenate([l[0] for l in links])
-        b = np.concatenate([l[1] for l in links])
+        h = self.edge_halfedges[smooth_edges]
+        flat = self.faces.reshape(-1)
+        h0, h1 = h[:, 0], h[:, 1]
+        nxt0, nxt1 = h0 - h0 % 3 + (h0 % 3 + 1) % 3, h1 - h1 % 3 + (h1 % 3 + 1) % 3
+        same_dir = flat[h0] == flat[h1]
+        a = np.concatenate([h0, nxt0])
+        b = np.concatenate([np.where(same_dir, h1, nxt1), np.where(same_dir, nxt1, h1)])
         label = np.arange(3 * len(self.faces))
         while True:  # hook-and-jump union find; converges in O(log valence) rounds
             la, lb = label[a], label[b]

@@ -36,6 +36,7 @@ class Features:
     crease_angle: float = 30.0
     silhouette: bool | None = None
     hidden_needed: bool = False
+    refine_tolerance: float | None = None  # px; None or 0 = no adaptive refinement
 
 
 def stage(fn):
@@ -67,6 +68,33 @@ class Pipeline:
         return self.mesh.corner_normals(self.crease_edges)
 
     @stage
+    def refined(self):
+        from .refine import refine_near_contours
+        r = refine_near_contours(self.mesh, self.corner_normals, self.crease_edges, self.camera,
+                                 self.features.refine_tolerance)
+        self.stats.count("refine_levels", r.levels)
+        self.stats.count("refine_faces_split", r.faces_split)
+        self.stats.count("faces_refined", len(r.mesh.faces))
+        return r
+
+    @property
+    def refining(self) -> bool:
+        return bool(self.features.refine_tolerance) and self.wants("contour")
+
+    @property
+    def surface(self) -> Mesh:
+        """The mesh every later stage works on: refined near contours when asked."""
+        return self.refined.mesh if self.refining else self.mesh
+
+    @property
+    def surface_normals(self) -> np.ndarray:
+        return self.refined.corner_normals if self.refining else self.corner_normals
+
+    @property
+    def surface_creases(self) -> np.ndarray:
+        return self.refined.crease_edges if self.refining else self.crease_edges
+
+    @stage
     def crease_edges(self) -> np.ndarray:
         """Sharp edges that are real creases: sharper than their neighbours (not scan noise)
         and in chains of at least CREASE_MIN_EDGES edges and CREASE_MIN_LENGTH of the diagonal."""
@@ -88,30 +116,31 @@ class Pipeline:
 
     @stage
     def contours(self) -> ft.Segments:
-        seg = ft.contour_segments(self.mesh, self.corner_normals, self.camera)
+        seg = ft.contour_segments(self.surface, self.surface_normals, self.camera)
         self.stats.count("contour_segments", len(seg))
         return seg
 
     @stage
     def silhouettes(self) -> np.ndarray:
-        edges = ft.silhouette_edges(self.mesh, self.camera)
+        edges = ft.silhouette_edges(self.surface, self.camera)
         if self.features.silhouette is None:
-            edges = np.intersect1d(edges, self.crease_edges, assume_unique=True)
+            edges = np.intersect1d(edges, self.surface_creases, assume_unique=True)
         return edges
 
     @stage
     def edge_features(self) -> ft.Segments:
         """Boundary, crease and silhouette edges; an edge in several types is drawn once."""
-        taken = np.zeros(len(self.mesh.edges), bool)
+        mesh = self.surface
+        taken = np.zeros(len(mesh.edges), bool)
         parts = []
         for kind in ft.EDGE_TYPE_PRIORITY:
             if not self.wants(kind) or (kind == "silhouette" and self.features.silhouette is False):
                 continue
-            ids = {"silhouette": lambda: self.silhouettes, "boundary": lambda: self.mesh.boundary_edges,
-                   "crease": lambda: self.crease_edges}[kind]()
+            ids = {"silhouette": lambda: self.silhouettes, "boundary": lambda: mesh.boundary_edges,
+                   "crease": lambda: self.surface_creases}[kind]()
             ids = ids[~taken[ids]]
             taken[ids] = True
-            seg = ft.edge_segments(self.mesh, ids, kind, self.camera)
+            seg = ft.edge_segments(mesh, ids, kind, self.camera)
             self.stats.count(f"{kind}_segments", len(seg))
             parts.append(seg)
         return ft.Segments.concat(parts)
@@ -152,7 +181,7 @@ class Pipeline:
     def ray_caster(self):
         if self.caster is None:
             from .raycast import RayCaster
-            self.caster = RayCaster(self.mesh)
+            self.caster = RayCaster(self.surface)
         return self.caster
 
     @stage
@@ -167,7 +196,7 @@ class Pipeline:
     @stage
     def strokes(self) -> list[Stroke]:
         out = build_strokes(self.projected, self.segments, self.elementary, self.visibility,
-                            self.camera.ortho, self.mesh.face_object, self.features.hidden_needed)
+                            self.camera.ortho, self.surface.face_object, self.features.hidden_needed)
         self.stats.count("strokes", len(out))
         self.stats.count("strokes_hidden", sum(1 for s in out if s.qi > 0))
         return out

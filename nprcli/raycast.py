@@ -45,12 +45,14 @@ class RayCaster:
         return t, face
 
     def count_occluders(self, points: np.ndarray, exclude_verts: np.ndarray, camera: Camera,
-                        eps: float = SELF_EPS) -> np.ndarray:
+                        eps: float = SELF_EPS, self_radius: np.ndarray | None = None) -> np.ndarray:
         """Quantitative invisibility: surfaces crossed between the eye and each point.
 
         points: (N, 3) world; exclude_verts: (N, K) vertex ids (-1 padded). Hits on faces that
         touch any of these vertices are the point's own neighbourhood (an interpolated contour
-        grazes it) and are skipped, re-casting past them. Returns (N,) int32.
+        grazes it) and are skipped, re-casting past them; so are hits closer to the point than
+        ``self_radius`` (N,) world units, where the grazing ray runs along its own sheet for
+        more than one ring of small faces. Returns (N,) int32.
         """
         n = len(points)
         qi = np.zeros(n, np.int32)
@@ -60,6 +62,7 @@ class RayCaster:
         org, d, dist = camera.ray_origins(points, back_off)
         org = self.to_local(org)
         remaining = dist * self.scale - eps       # stop just short of the point itself
+        radius = None if self_radius is None else self_radius * self.scale
         active = np.flatnonzero(remaining > 0)
         faces = self.mesh.faces
         for _ in range(MAX_LAYERS):
@@ -74,6 +77,8 @@ class RayCaster:
             for k in range(ex.shape[1]):
                 col = ex[:, k:k + 1]
                 own |= ((fv == col) & (col >= 0)).any(axis=1)
+            if radius is not None:
+                own |= remaining[active] - t < radius[active]
             qi[active] += ~own
             step = t + eps
             org[active] += d[active] * step[:, None]

@@ -48,6 +48,7 @@ class RenderRequest:
     lines: list[str] | None = None
     hidden: bool = False
     seed: int | None = None
+    tolerance: float | None = None             # px; None = the style's
 
 
 def format_of(path: str, fmt: str | None) -> str:
@@ -111,8 +112,9 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
     types = tuple(sorted({t for ls in style.line_sets for t in ls.select.types}, key=LINE_TYPES.index))
     need = needed_data(style)
     hidden = "hidden" in need or any(fmt == "json" for _, fmt in req.outputs)  # JSON lists every stroke
+    tol = req.tolerance if req.tolerance is not None else style.features.tolerance
     pipe = Pipeline(mesh, camera, Features(types, style.features.crease_angle, style.features.silhouette,
-                                           hidden), stats)
+                                           hidden, tol or None), stats)
     strokes = pipe.strokes
     seed = req.seed if req.seed is not None else (style.seed or 0)
     plotter = style.plotter.enabled

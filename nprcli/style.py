@@ -103,6 +103,8 @@ class Features:
                               min=0, max=180)
     silhouette: Optional[bool] = opt(None, "bool", "extract silhouettes; null = automatic (off for smooth meshes)",
                                      nullable=True)
+    tolerance: float = opt(0.25, "float", "adaptive refinement near contours: image-space error in px; "
+                           "0 turns refinement off (the CLI --tolerance wins)", min=0)
 
 
 @dataclass(frozen=True)

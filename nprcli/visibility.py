@@ -120,4 +120,18 @@ def assign_qi(proj: Projected, seg: Segments, el: Elementary, caster, camera) ->
     """One ray per elementary segment; returns (E,) int32 QI."""
     pts, _, _ = point_on_piece(proj, el.mid_piece, el.mid_t, camera.ortho)
     exclude = seg.verts[proj.lines.piece_seg[el.mid_piece]]
-    return caster.count_occluders(pts, exclude, camera)
+    return caster.count_occluders(pts, exclude, camera, self_radius=self_radius(caster.mesh, exclude))
+
+
+SELF_RADIUS_EDGES = 2.0  # hits nearer than this many local edge lengths count as the point's own sheet
+
+
+def self_radius(mesh, verts: np.ndarray) -> np.ndarray:
+    """(N,) world radius of a point's own neighbourhood: a multiple of the longest edge among
+    the vertices it lies on (its face, or its mesh edge)."""
+    v = np.where(verts[..., None] >= 0, mesh.vertices[np.maximum(verts, 0)], np.nan)
+    size = np.zeros(len(verts))
+    for a, b in ((0, 1), (1, 2), (0, 2)):
+        d = np.linalg.norm(v[:, a] - v[:, b], axis=1)
+        size = np.fmax(size, np.nan_to_num(d, nan=0.0))
+    return SELF_RADIUS_EDGES * size

@@ -69,10 +69,12 @@ def make_mesh(*meshes):
     return Mesh.from_objects([RawObject(n, v, f) for n, v, f in trimesh_parts(*meshes)])
 
 
-def render_strokes(mesh, camera, types=("contour",)):
+def render_strokes(mesh, camera, types=("contour",), **features):
+    """All strokes, visible and hidden (hidden_needed=True), and the pipeline."""
     from nprcli.pipeline import Features, Pipeline
 
-    pipe = Pipeline(mesh, camera, Features(types=tuple(types)))
+    features.setdefault("hidden_needed", True)
+    pipe = Pipeline(mesh, camera, Features(types=tuple(types), **features))
     return pipe.strokes, pipe
 
 

@@ -117,6 +117,6 @@ def orbit_camera(vertices: np.ndarray, width: int, height: int, view=DEFAULT_VIE
     tan_v = np.tan(np.radians(fov_deg) / 2) * fill
     tan_h = tan_v * aspect
     # the point at camera-frame (x, y, z) sits at depth D + z when the eye is at distance D
-    need = np.maximum(np.abs(c[:, 0]) / tan_h, np.abs(c[:, 1]) / tan_v) + c[:, 2]
+    need = np.maximum(np.abs(c[:, 0]) / tan_h, np.abs(c[:, 1]) / tan_v) - c[:, 2]
     dist = max(float(need.max()), float(np.max(-c[:, 2])) + 1e-3 * radius, 1e-9)
     return Camera(centre + direction * dist, centre, up, width, height, fov_deg, False)

@@ -54,6 +54,14 @@ class Main(click.Group):
         except NprError as exc:
             click.echo(f"npr: error: {exc}", err=True)
             sys.exit(exc.exit_code)
+        except (click.ClickException, click.exceptions.Exit, click.exceptions.Abort, SystemExit):
+            raise
+        except Exception as exc:  # a bug: still one line, unless NPR_DEBUG asks for the traceback
+            import os
+            if os.environ.get("NPR_DEBUG"):
+                raise
+            click.echo(f"npr: internal error: {type(exc).__name__}: {exc} (set NPR_DEBUG=1 for a traceback)", err=True)
+            sys.exit(70)
 
 
 @click.group(cls=Main)
@@ -186,6 +194,10 @@ def style_schema():
 
     click.echo(json.dumps(json_schema(), indent=2))
 
+
+from .cli_batch import batch  # noqa: E402  (the batch command lives in its own module)
+
+main.add_command(batch)
 
 if __name__ == "__main__":
     main()

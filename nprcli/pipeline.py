@@ -18,12 +18,14 @@ from .chains import Polylines, chain_segments, clip_polylines, view_planes
 from .mesh import Mesh
 from .stats import Stats
 from .strokes import Stroke, build_strokes
-from .visibility import Projected, assign_qi, elementary_segments, split_points
+from .visibility import Projected, assign_qi, elementary_segments, refine_transitions, split_points
 
 INTERSECTION_TOL_PX = 1e-6
+OCCLUDER_TYPES = ("contour", "silhouette", "boundary")  # curves behind which visibility changes
 CREASE_CONTRAST = 2.0      # a crease is this many times sharper than its faces' other edges
-CREASE_MIN_EDGES = 4       # shorter crease chains are noise
-CREASE_MIN_LENGTH = 0.02   # ... or shorter than this fraction of the bounding-box diagonal
+CREASE_MIN_LENGTH = 0.02   # crease chains shorter than this fraction of the diagonal are noise
+CREASE_MIN_EDGES = 4       # ... and so are chains of fewer edges, unless every edge is sharp:
+CREASE_SHARP = 60.0        # a cube's lone 90-degree edge is a crease, a scan's 35-degree kink is not
 
 
 @dataclass
@@ -60,6 +62,10 @@ class Pipeline:
     caster: object = None  # a RayCaster to reuse (frame sequences); built on demand otherwise
 
     def wants(self, kind: str) -> bool:
+        """Extract this type: drawn, or needed to split other curves where they pass behind it."""
+        return kind in self.features.types or kind in OCCLUDER_TYPES
+
+    def draws(self, kind: str) -> bool:
         return kind in self.features.types
 
     # --- object space -------------------------------------------------------------------
@@ -97,21 +103,23 @@ class Pipeline:
     @stage
     def crease_edges(self) -> np.ndarray:
         """Sharp edges that are real creases: sharper than their neighbours (not scan noise)
-        and in chains of at least CREASE_MIN_EDGES edges and CREASE_MIN_LENGTH of the diagonal."""
+        and in chains at least CREASE_MIN_LENGTH of the diagonal long, of CREASE_MIN_EDGES edges
+        or all sharper than CREASE_SHARP."""
         ids = self.mesh.crease_edges(self.features.crease_angle, CREASE_CONTRAST)
         if len(ids) == 0:
             return ids
         seg = ft.edge_segments(self.mesh, ids, "crease", self.camera)
         pl = chain_segments(seg)
         pieces = np.diff(pl.offsets) - 1
+        po = pl.piece_offsets()
         step = np.linalg.norm(np.diff(pl.points, axis=0), axis=1)
         csum = np.concatenate([[0.0], np.cumsum(step)])
         length = csum[pl.offsets[1:] - 1] - csum[pl.offsets[:-1]]
-        good = (pieces >= CREASE_MIN_EDGES) & (length >= CREASE_MIN_LENGTH * self.mesh.diagonal)
-        po = pl.piece_offsets()
+        angle = np.degrees(np.arccos(self.mesh.edge_cos_dihedral[ids[pl.piece_seg]]))
+        sharp = np.minimum.reduceat(angle, po[:-1]) >= CREASE_SHARP if len(angle) else np.zeros(0, bool)
+        good = (length >= CREASE_MIN_LENGTH * self.mesh.diagonal) & ((pieces >= CREASE_MIN_EDGES) | sharp)
         keep = np.repeat(good, pieces)
         self.stats.count("crease_edges_dropped_as_noise", len(ids) - int(keep.sum()))
-        del po
         return np.sort(ids[pl.piece_seg[keep]])
 
     @stage
@@ -122,22 +130,37 @@ class Pipeline:
 
     @stage
     def silhouettes(self) -> np.ndarray:
-        edges = ft.silhouette_edges(self.surface, self.camera)
-        if self.features.silhouette is None:
-            edges = np.intersect1d(edges, self.surface_creases, assume_unique=True)
-        return edges
+        """Every mesh silhouette edge (front/back change)."""
+        return ft.silhouette_edges(self.surface, self.camera)
+
+    @property
+    def crease_silhouettes(self) -> np.ndarray:
+        """Silhouette edges along creases: where normals are split no smooth contour can run, so
+        these are the outline of faceted parts (and always occlude)."""
+        return np.intersect1d(self.silhouettes, self.surface_creases, assume_unique=True)
+
+    def _edge_ids(self, kind: str, drawn: bool) -> np.ndarray:
+        if kind == "boundary":
+            return self.surface.boundary_edges
+        if kind == "crease":
+            return self.surface_creases
+        if drawn and self.features.silhouette:
+            return self.silhouettes
+        if drawn and self.features.silhouette is False:
+            return np.zeros(0, np.int64)
+        return self.crease_silhouettes
 
     @stage
     def edge_features(self) -> ft.Segments:
-        """Boundary, crease and silhouette edges; an edge in several types is drawn once."""
+        """Boundary, crease and silhouette edges; an edge in several types is drawn once. Types
+        that are only occluders come last and take no edge a drawn type has."""
         mesh = self.surface
         taken = np.zeros(len(mesh.edges), bool)
         parts = []
-        for kind in ft.EDGE_TYPE_PRIORITY:
-            if not self.wants(kind) or (kind == "silhouette" and self.features.silhouette is False):
-                continue
-            ids = {"silhouette": lambda: self.silhouettes, "boundary": lambda: mesh.boundary_edges,
-                   "crease": lambda: self.surface_creases}[kind]()
+        order = [(k, True) for k in ft.EDGE_TYPE_PRIORITY if self.draws(k)]
+        order += [(k, False) for k in ft.EDGE_TYPE_PRIORITY if self.wants(k) and not self.draws(k)]
+        for kind, drawn in order:
+            ids = self._edge_ids(kind, drawn)
             ids = ids[~taken[ids]]
             taken[ids] = True
             seg = ft.edge_segments(mesh, ids, kind, self.camera)
@@ -167,13 +190,16 @@ class Pipeline:
 
     @stage
     def split(self):
-        br_chain, br_u, n_int = split_points(self.projected, self.segments, INTERSECTION_TOL_PX)
+        br_chain, br_u, br_exact, n_int = split_points(self.projected, self.segments, INTERSECTION_TOL_PX)
         self.stats.count("intersections", n_int)
-        return br_chain, br_u
+        return br_chain, br_u, br_exact
 
     @stage
     def elementary(self):
+        """Elementary segments of the drawn chains (occluder-only chains just split the others)."""
         el = elementary_segments(self.projected, *self.split)
+        drawn = np.array([self.draws(ft.LINE_TYPES[k]) for k in range(len(ft.LINE_TYPES))])
+        el = el.take(drawn[self.projected.lines.kind[el.chain]])
         self.stats.count("elementary_segments", len(el.chain))
         return el
 
@@ -186,11 +212,17 @@ class Pipeline:
 
     @stage
     def visibility(self) -> np.ndarray:
+        """QI per elementary segment: one ray each, then bisection of the QI changes near cusps
+        (which replaces ``elementary`` with the refined boundaries)."""
         caster = self.ray_caster
         before = caster.rays_cast
         qi = assign_qi(self.projected, self.segments, self.elementary, caster, self.camera)
+        primary = caster.rays_cast - before
+        el, _ = refine_transitions(self.projected, self.segments, self.elementary, qi, caster, self.camera)
+        self.__dict__["elementary"] = el
         self.stats.count("rays", caster.rays_cast - before)
-        self.stats.count("rays_visibility", caster.rays_cast - before)
+        self.stats.count("rays_visibility", primary)
+        self.stats.count("rays_cusp_bisection", caster.rays_cast - before - primary)
         return qi
 
     @stage

@@ -14,7 +14,12 @@ SUPERSAMPLE = 4
 
 def _polys(mark, width_override):
     w = mark.width if width_override is None else np.full(len(mark.xy), width_override)
-    return stroke_polygons(mark.xy, w, closed=mark.closed, cap=mark.cap)
+    # Pillow also fills the samples the outline touches, about half a sample beyond each side.
+    # Thinning by 3/4 of a sample leaves isolated lines ~0.06 px heavier than exact and matches
+    # SVG viewers (cairo, browsers), which composite each element's anti-aliased edge separately
+    # and so darken dense drawings where strokes touch: within 1-2% of cairo's ink on our styles.
+    w = np.maximum(np.asarray(w, np.float64) - 0.75 / SUPERSAMPLE, 0.0)
+    return stroke_polygons(mark.xy, w, closed=mark.closed, cap=mark.cap, tolerance=0.02)
 
 
 def render_png(layers: list[Layer], width: int, height: int, background: str | None,

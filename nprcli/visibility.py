@@ -17,6 +17,8 @@ from .features import TYPE_CODE, Segments
 from .sweep import find_intersections
 
 U_EPS = 1e-9  # chain-parameter tolerance when merging split points
+CUSP_RING = 2  # contour vertices this many pieces around a front/back flip get their own split
+BISECT_STEPS = 14  # rays per visibility transition near a cusp (2^-14 of the span between rays)
 
 
 @dataclass
@@ -47,6 +49,11 @@ class Elementary:
     u1: np.ndarray
     mid_piece: np.ndarray
     mid_t: np.ndarray
+    exact0: np.ndarray = None
+
+    def take(self, idx) -> "Elementary":
+        return Elementary(self.chain[idx], self.u0[idx], self.u1[idx], self.mid_piece[idx],
+                          self.mid_t[idx], self.exact0[idx])
 
 
 def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool = False):
@@ -66,32 +73,50 @@ def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool =
     ii, jj, ti, tj = find_intersections(a, b, tol, skip=neighbours, brute_force=brute_force)
     br_chain = [chain[ii], chain[jj]]
     br_u = [local[ii] + ti, local[jj] + tj]
-    # cusps: contour pieces whose carrying face flips between front- and back-facing
+    br_exact = [np.ones(len(ii), bool), np.ones(len(ii), bool)]
+    # cusps: contour pieces whose carrying face flips between front- and back-facing. The
+    # interpolated contour's true cusp lies near, not at, that vertex: split every vertex within
+    # CUSP_RING pieces so each gets its own ray, and let refine_transitions find the exact point.
     front = seg.front[pl.piece_seg]
     is_contour = pl.kind[chain] == TYPE_CODE["contour"]
-    prev = np.flatnonzero((local > 0) & is_contour[:] & (front != np.roll(front, 1)))
-    br_chain.append(chain[prev]); br_u.append(local[prev].astype(np.float64))
+    flip = np.flatnonzero((local > 0) & is_contour & (front != np.roll(front, 1)))
+    cand = flip[:, None] + np.arange(-CUSP_RING, CUSP_RING + 1)[None, :]
+    valid = (cand >= 0) & (cand < len(chain))
+    valid &= chain[np.clip(cand, 0, len(chain) - 1)] == chain[flip][:, None]
+    near = cand[valid]
+    br_chain.append(chain[near]); br_u.append(local[near].astype(np.float64))
+    br_exact.append(np.zeros(len(near), bool))
     # chain ends
     n_chain = len(pl)
     br_chain += [np.arange(n_chain), np.arange(n_chain)]
     br_u += [np.zeros(n_chain), counts.astype(np.float64)]
-    return np.concatenate(br_chain), np.concatenate(br_u), len(ii)
+    br_exact += [np.ones(n_chain, bool), np.ones(n_chain, bool)]
+    return np.concatenate(br_chain), np.concatenate(br_u), np.concatenate(br_exact), len(ii)
 
 
-def elementary_segments(proj: Projected, br_chain: np.ndarray, br_u: np.ndarray) -> Elementary:
-    """Cut every chain at its break points into elementary segments."""
+def elementary_segments(proj: Projected, br_chain: np.ndarray, br_u: np.ndarray,
+                        br_exact: np.ndarray) -> Elementary:
+    """Cut every chain at its break points into elementary segments. ``exact0`` marks segments
+    whose start is an exact visibility event (an image intersection or a chain end)."""
+    if len(br_u) == 0:
+        z = np.zeros(0)
+        return Elementary(z.astype(np.int64), z, z, z.astype(np.int64), z, z.astype(bool))
     order = np.lexsort((br_u, br_chain))
-    c, u = br_chain[order], br_u[order]
+    c, u, x = br_chain[order], br_u[order], br_exact[order]
     keep = np.concatenate([[True], (c[1:] != c[:-1]) | (u[1:] - u[:-1] > U_EPS)])
+    group = np.cumsum(keep) - 1
+    exact = np.zeros(int(keep.sum()), bool)
+    np.logical_or.at(exact, group, x)
     c, u = c[keep], u[keep]
     same = c[1:] == c[:-1]
     chain, u0, u1 = c[:-1][same], u[:-1][same], u[1:][same]
+    exact0 = exact[:-1][same]
     mid = 0.5 * (u0 + u1)
     counts = np.diff(proj.lines.offsets) - 1
     piece_local = np.minimum(np.floor(mid).astype(np.int64), counts[chain] - 1)
     mid_t = mid - piece_local
     mid_piece = proj.lines.piece_offsets()[chain] + piece_local
-    return Elementary(chain, u0, u1, mid_piece, mid_t)
+    return Elementary(chain, u0, u1, mid_piece, mid_t, exact0)
 
 
 def point_on_piece(proj: Projected, piece: np.ndarray, t: np.ndarray, ortho: bool):
@@ -116,11 +141,55 @@ def piece_start_points(proj: Projected, piece: np.ndarray) -> np.ndarray:
     return proj.lines.offsets[chain] + (piece - po[chain])
 
 
+def qi_at(proj: Projected, seg: Segments, chain: np.ndarray, u: np.ndarray, caster, camera) -> np.ndarray:
+    """QI at chain parameters u (one ray each)."""
+    counts = np.diff(proj.lines.offsets) - 1
+    local = np.clip(np.floor(u).astype(np.int64), 0, counts[chain] - 1)
+    piece = proj.lines.piece_offsets()[chain] + local
+    return _qi_on_pieces(proj, seg, piece, u - local, caster, camera)
+
+
 def assign_qi(proj: Projected, seg: Segments, el: Elementary, caster, camera) -> np.ndarray:
     """One ray per elementary segment; returns (E,) int32 QI."""
-    pts, _, _ = point_on_piece(proj, el.mid_piece, el.mid_t, camera.ortho)
-    exclude = seg.verts[proj.lines.piece_seg[el.mid_piece]]
-    return caster.count_occluders(pts, exclude, camera, self_radius=self_radius(caster.mesh, exclude))
+    return _qi_on_pieces(proj, seg, el.mid_piece, el.mid_t, caster, camera)
+
+
+def _qi_on_pieces(proj: Projected, seg: Segments, piece: np.ndarray, t: np.ndarray, caster, camera):
+    pts, _, _ = point_on_piece(proj, piece, t, camera.ortho)
+    rows = proj.lines.piece_seg[piece]
+    exclude = seg.verts[rows]
+    # only interpolated contours graze their own sheet; points on mesh edges sit exactly on the
+    # surface, and a radius there would let a thin part hide nothing behind it
+    radius = np.where(seg.kind[rows] == TYPE_CODE["contour"], self_radius(caster.mesh, exclude), 0.0)
+    return caster.count_occluders(pts, exclude, camera, self_radius=radius)
+
+
+def refine_transitions(proj: Projected, seg: Segments, el: Elementary, qi: np.ndarray, caster,
+                       camera) -> tuple[Elementary, int]:
+    """Move every QI change that is not at an exact event (near a cusp) to where the rays say
+    it is, by bisection between the two segments' ray points. Returns the updated segments
+    and the number of rays cast."""
+    n = len(el.chain)
+    if n < 2:
+        return el, 0
+    mid = 0.5 * (el.u0 + el.u1)
+    k = np.flatnonzero((el.chain[1:] == el.chain[:-1]) & (qi[1:] != qi[:-1]) & ~el.exact0[1:])
+    if len(k) == 0:
+        return el, 0
+    lo, hi = mid[k].copy(), mid[k + 1].copy()
+    q_lo = qi[k]
+    ch = el.chain[k]
+    for _ in range(BISECT_STEPS):
+        m = 0.5 * (lo + hi)
+        q = qi_at(proj, seg, ch, m, caster, camera)
+        left = q == q_lo
+        lo = np.where(left, m, lo)
+        hi = np.where(left, hi, m)
+    cut = 0.5 * (lo + hi)
+    u0, u1 = el.u0.copy(), el.u1.copy()
+    u1[k] = cut
+    u0[k + 1] = cut
+    return Elementary(el.chain, u0, u1, el.mid_piece, el.mid_t, el.exact0), len(k) * BISECT_STEPS
 
 
 SELF_RADIUS_EDGES = 2.0  # hits nearer than this many local edge lengths count as the point's own sheet

@@ -250,7 +250,7 @@ def test_scheduler_without_dask(monkeypatch, good, tmp_path):
 
 
 def test_dask_local_cluster(models, tmp_path):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # a test dependency (pyproject [test] extra)
     out, man = tmp_path / "out", tmp_path / "m.jsonl"
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
                                   host="127.0.0.1", dashboard_address=None) as cluster:
@@ -265,8 +265,6 @@ def test_dask_local_cluster(models, tmp_path):
     assert recs[1]["counts"]["faces"] > 0
 
 
-@pytest.mark.skipif("batch" not in __import__("nprcli.cli", fromlist=["main"]).main.commands,
-                    reason="npr batch not registered in cli.py yet")
 def test_registered_npr_batch(good, tmp_path):
     proc = subprocess.run(npr_command() + ["batch", str(good), "--out-dir", str(tmp_path / "o"), "--size", SIZE,
                                            "-j", "1"], capture_output=True, text=True, timeout=300)

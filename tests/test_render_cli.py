@@ -131,3 +131,22 @@ def test_npr_models_env(tmp_path, monkeypatch):
     finally:
         monkeypatch.delenv("NPR_MODELS")
         importlib.reload(conftest)
+
+
+@pytest.mark.parametrize("view", [(35.0, 20.0), (0.0, 0.0), (-60.0, 40.0)])
+def test_perspective_fit_keeps_model_inside_margin(view):
+    """orbit_camera places the eye so every vertex projects inside the margin (5% of 400 px)."""
+    from nprcli.camera import orbit_camera
+    from nprcli.mesh import Mesh
+    from nprcli.mesh_io import load_objects
+
+    mesh = Mesh.from_objects(load_objects(MODELS / "suzanne.obj"))
+    w = h = 400
+    cam = orbit_camera(mesh.vertices, w, h, view, 30.0, False, 0.05)
+    xy, depth = cam.project(mesh.vertices)
+    assert (depth > 0).all()
+    lo, hi = 0.05 * w, 0.95 * w
+    assert xy.min() >= lo - 0.5 and xy.max() <= hi + 0.5, (view, xy.min(0), xy.max(0))
+    # and the fit is tight: some vertex touches the margin
+    touch = min(np.abs(xy - lo).min(), np.abs(xy - hi).min())
+    assert touch < 1.0, (view, xy.min(0), xy.max(0))

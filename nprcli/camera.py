@@ -102,21 +102,33 @@ def orbit_camera(vertices: np.ndarray, width: int, height: int, view=DEFAULT_VIE
     direction = np.cos(el) * (np.sin(az) * x_axis + np.cos(az) * z_axis) + np.sin(el) * up
     if abs(np.cos(el)) < 1e-9:  # looking straight down or up: pick another up vector
         up = z_axis
-    sample = vertices if len(vertices) <= 20000 else vertices[:: len(vertices) // 20000 + 1]
-    sample = np.vstack([sample, lo, hi])
+    # fit every vertex (a bounding box's corners are not part of the model's image)
+    sample = vertices if len(vertices) <= 400_000 else vertices[:: len(vertices) // 400_000 + 1]
     probe = Camera(centre + direction, centre, up, width, height, fov_deg, ortho)
-    c = (sample - centre) @ probe.rotation.T  # camera axes, origin at the centre
     fill = max(1e-6, 1.0 - 2.0 * margin)
     aspect = width / height
     radius = float(np.linalg.norm(hi - lo)) * 0.5 or 1.0
     if ortho:
-        half_h = max(np.abs(c[:, 1]).max(), np.abs(c[:, 0]).max() / aspect) / fill
+        c = (sample - centre) @ probe.rotation.T
+        mid_x = 0.5 * (c[:, 0].max() + c[:, 0].min())
+        mid_y = 0.5 * (c[:, 1].max() + c[:, 1].min())
+        centre = centre + probe.right * mid_x + probe.true_up * mid_y   # centre the image of the model
+        half_h = max(0.5 * np.ptp(c[:, 1]), 0.5 * np.ptp(c[:, 0]) / aspect) / fill
         half_h = max(half_h, 1e-9 * radius)
         dist = 3.0 * radius + float(np.abs(c[:, 2]).max())
         return Camera(centre + direction * dist, centre, up, width, height, fov_deg, True, 2 * half_h)
     tan_v = np.tan(np.radians(fov_deg) / 2) * fill
     tan_h = tan_v * aspect
-    # the point at camera-frame (x, y, z) sits at depth D + z when the eye is at distance D
-    need = np.maximum(np.abs(c[:, 0]) / tan_h, np.abs(c[:, 1]) / tan_v) - c[:, 2]
-    dist = max(float(need.max()), float(np.max(-c[:, 2])) + 1e-3 * radius, 1e-9)
+    dist = radius
+    for step in range(12):  # fit the distance, then pan so the model's image is centred; repeat
+        c = (sample - centre) @ probe.rotation.T
+        # the point at camera-frame (x, y, z) sits at depth D + z when the eye is at distance D
+        need = np.maximum(np.abs(c[:, 0]) / tan_h, np.abs(c[:, 1]) / tan_v) - c[:, 2]
+        dist = max(float(need.max()), float(np.max(-c[:, 2])) + 1e-3 * radius, 1e-9)
+        depth = dist + c[:, 2]
+        u, v = c[:, 0] / depth, c[:, 1] / depth
+        mid_u, mid_v = 0.5 * (u.max() + u.min()), 0.5 * (v.max() + v.min())
+        if (abs(mid_u) < 1e-4 * tan_h and abs(mid_v) < 1e-4 * tan_v) or step == 11:
+            break
+        centre = centre + (probe.right * mid_u + probe.true_up * mid_v) * dist
     return Camera(centre + direction * dist, centre, up, width, height, fov_deg, False)

@@ -24,7 +24,8 @@ class Segments:
 
     p: (S, 2, 3) world endpoints; normal: (S, 2, 3) surface normal at the endpoints;
     kind: (S,) int8 index into LINE_TYPES; face: (S,) int64 carrying face;
-    verts: (S, 3) int64 mesh vertices whose incident faces a visibility ray ignores (-1 = none);
+    verts: (S, K) int64 mesh vertices whose incident faces a visibility ray ignores (-1 = none;
+    K = 3 for contours and edges, 6 for intersections, which lie on two faces);
     keys: (S, 2) int64 endpoint ids: segments sharing a key are joined when chaining;
     front: (S,) bool, the carrying face faces the viewer (cusp detection on contours).
     """
@@ -55,8 +56,12 @@ class Segments:
         parts = [s for s in parts if len(s)]
         if not parts:
             return Segments.empty()
-        return Segments(*(np.concatenate([getattr(s, f) for s in parts])
-                          for f in ("p", "normal", "kind", "face", "verts", "keys", "front")))
+        width = max(s.verts.shape[1] for s in parts)
+        verts = np.concatenate([np.pad(s.verts, ((0, 0), (0, width - s.verts.shape[1])), constant_values=-1)
+                                for s in parts])
+        out = [np.concatenate([getattr(s, f) for s in parts]) for f in ("p", "normal", "kind", "face")]
+        return Segments(*out, verts, np.concatenate([s.keys for s in parts]),
+                        np.concatenate([s.front for s in parts]))
 
 
 def _dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -18,7 +18,8 @@ from .chains import Polylines, chain_segments, clip_polylines, view_planes
 from .mesh import Mesh
 from .stats import Stats
 from .strokes import Stroke, build_strokes
-from .visibility import Projected, assign_qi, elementary_segments, refine_transitions, split_points
+from .visibility import (Projected, assign_qi, elementary_segments, hide_coincident, refine_transitions,
+                         split_points, surface_crossings)
 
 INTERSECTION_TOL_PX = 1e-6
 OCCLUDER_TYPES = ("contour", "silhouette", "boundary")  # curves behind which visibility changes
@@ -168,11 +169,30 @@ class Pipeline:
             parts.append(seg)
         return ft.Segments.concat(parts)
 
+    @property
+    def needs_intersections(self) -> bool:
+        """Drawn when asked for; otherwise computed between objects only, where a contour can
+        pass into another solid (visibility changes there, with no image-space crossing)."""
+        return self.draws("intersection") or len(self.mesh.object_names) > 1
+
+    @stage
+    def intersection_data(self):
+        from .intersections import intersection_segments
+        seg, pairs = intersection_segments(self.surface, within_objects=self.draws("intersection"))
+        self.stats.count("intersection_segments", len(seg))
+        return seg, pairs
+
+    @property
+    def intersections(self) -> ft.Segments:
+        return self.intersection_data[0]
+
     @stage
     def segments(self) -> ft.Segments:
         parts = [self.contours] if self.wants("contour") else []
         if any(self.wants(k) for k in ft.EDGE_TYPE_PRIORITY):
             parts.append(self.edge_features)
+        if self.needs_intersections:
+            parts.append(self.intersections)
         return ft.Segments.concat(parts)
 
     @stage
@@ -190,7 +210,13 @@ class Pipeline:
 
     @stage
     def split(self):
-        br_chain, br_u, br_exact, n_int = split_points(self.projected, self.segments, INTERSECTION_TOL_PX)
+        crossings = None
+        if self.needs_intersections and len(self.intersections):
+            pairs = self.intersection_data[1]
+            crossings = surface_crossings(self.projected, self.segments, self.surface, pairs, self.camera.ortho)
+            self.stats.count("surface_crossings", len(crossings[0]))
+        br_chain, br_u, br_exact, n_int = split_points(self.projected, self.segments, INTERSECTION_TOL_PX,
+                                                       crossings=crossings)
         self.stats.count("intersections", n_int)
         return br_chain, br_u, br_exact
 
@@ -217,6 +243,7 @@ class Pipeline:
         caster = self.ray_caster
         before = caster.rays_cast
         qi = assign_qi(self.projected, self.segments, self.elementary, caster, self.camera)
+        qi = hide_coincident(self.projected, self.elementary, qi, self.camera.ortho)
         primary = caster.rays_cast - before
         el, _ = refine_transitions(self.projected, self.segments, self.elementary, qi, caster, self.camera)
         self.__dict__["elementary"] = el

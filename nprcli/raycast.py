@@ -29,6 +29,8 @@ class RayCaster:
         self.scene = rtcore_scene.EmbreeScene()
         self._geometry = TriangleMesh(self.scene, v, mesh.faces.astype(np.int32))
         self.rays_cast = 0
+        self._vertex_face = np.zeros(len(mesh.vertices), np.int64)  # some face of each vertex
+        self._vertex_face[mesh.faces.reshape(-1)] = np.repeat(np.arange(len(mesh.faces)), 3)
 
     def to_local(self, p: np.ndarray) -> np.ndarray:
         return (p - self.centre) * self.scale
@@ -63,6 +65,8 @@ class RayCaster:
         org = self.to_local(org)
         remaining = dist * self.scale - eps       # stop just short of the point itself
         radius = None if self_radius is None else self_radius * self.scale
+        owner = np.maximum(exclude_verts[:, 0], 0)
+        owner = self._vertex_face[owner]
         active = np.flatnonzero(remaining > 0)
         faces = self.mesh.faces
         for _ in range(MAX_LAYERS):
@@ -77,8 +81,9 @@ class RayCaster:
             for k in range(ex.shape[1]):
                 col = ex[:, k:k + 1]
                 own |= ((fv == col) & (col >= 0)).any(axis=1)
-            if radius is not None:
-                own |= remaining[active] - t < radius[active]
+            if radius is not None:  # only the point's own object can be its own sheet
+                same = self.mesh.face_object[face] == self.mesh.face_object[owner[active]]
+                own |= same & (remaining[active] - t < radius[active])
             qi[active] += ~own
             step = t + eps
             org[active] += d[active] * step[:, None]

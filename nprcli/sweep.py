@@ -136,3 +136,18 @@ def find_intersections(a: np.ndarray, b: np.ndarray, tol: float = 1e-6, skip=Non
     th = np.where(ii <= jj, tj, ti)
     order = np.lexsort((th, tl, hi, lo))
     return lo[order], hi[order], tl[order], th[order]
+
+
+def collinear_pairs(a: np.ndarray, b: np.ndarray, ii: np.ndarray, jj: np.ndarray, tol: float):
+    """The distinct (i, j) among reported intersections whose segments lie on one image line
+    (within ``tol`` px) and overlap: coincident lines, where only the nearer may be drawn."""
+    if len(ii) == 0:
+        return ii, jj
+    pair = np.unique(np.stack([ii, jj], axis=1), axis=0)
+    i, j = pair[:, 0], pair[:, 1]
+    r = b[i] - a[i]
+    lr = np.maximum(np.hypot(r[:, 0], r[:, 1]), 1e-300)
+    d0 = np.abs(_cross(r, a[j] - a[i])) / lr
+    d1 = np.abs(_cross(r, b[j] - a[i])) / lr
+    ok = (d0 <= tol) & (d1 <= tol)
+    return i[ok], j[ok]

@@ -14,9 +14,10 @@ import numpy as np
 
 from .chains import Polylines
 from .features import TYPE_CODE, Segments
-from .sweep import find_intersections
+from .sweep import collinear_pairs, find_intersections
 
 U_EPS = 1e-9  # chain-parameter tolerance when merging split points
+COINCIDENT_PX = 1e-6  # pieces this close to one image line are the same drawn line
 CUSP_RING = 2  # contour vertices this many pieces around a front/back flip get their own split
 BISECT_STEPS = 14  # rays per visibility transition near a cusp (2^-14 of the span between rays)
 
@@ -28,6 +29,7 @@ class Projected:
     lines: Polylines
     xy: np.ndarray
     depth: np.ndarray
+    coincident: tuple = None  # (i, j) piece pairs on one image line, set by split_points
 
     def piece_arrays(self):
         """(piece start point (P,), piece chain (P,), local piece index (P,))."""
@@ -56,8 +58,48 @@ class Elementary:
                           self.mid_t[idx], self.exact0[idx])
 
 
-def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool = False):
-    """Break points as (chain (B,), u (B,)) and the number of 2D intersections found."""
+def surface_crossings(proj: Projected, seg: Segments, mesh, face_pairs: np.ndarray, ortho: bool):
+    """Where pieces pass through another object's face (into or out of that solid): visibility
+    changes there without any crossing in the image (the intersection curve only touches the
+    contour there). face_pairs: (P, 2) intersecting faces. Returns (piece (K,), t (K,)), t the
+    image-space fraction along the piece."""
+    if len(face_pairs) == 0:
+        return np.zeros(0, np.int64), np.zeros(0)
+    pairs = np.concatenate([face_pairs, face_pairs[:, ::-1]])
+    pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    start, chain, local = proj.piece_arrays()
+    face = seg.face[proj.lines.piece_seg]
+    face = np.where(proj.lines.kind[chain] == TYPE_CODE["intersection"], -1, face)  # they lie on both
+    lo = np.searchsorted(pairs[:, 0], face, side="left")
+    hi = np.searchsorted(pairs[:, 0], face, side="right")
+    n = hi - lo
+    piece = np.repeat(np.arange(len(face)), n)
+    partner = pairs[np.repeat(lo, n) + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)), 1]
+    p0, p1 = proj.lines.points[start[piece]], proj.lines.points[start[piece] + 1]
+    tri = mesh.vertices[mesh.faces[partner]]
+    nrm = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    h0 = np.einsum("ij,ij->i", p0 - tri[:, 0], nrm)
+    h1 = np.einsum("ij,ij->i", p1 - tri[:, 0], nrm)
+    cross = (h0 >= 0) != (h1 >= 0)
+    t3 = np.where(cross, h0 / np.where(cross, h0 - h1, 1.0), -1.0)
+    x = p0 + t3[:, None] * (p1 - p0)
+    # inside the partner triangle (barycentric signs against its normal)
+    inside = cross.copy()
+    for k in range(3):
+        a, b = tri[:, k], tri[:, (k + 1) % 3]
+        inside &= np.einsum("ij,ij->i", np.cross(b - a, x - a), nrm) >= 0
+    piece, t3 = piece[inside], t3[inside]
+    if ortho:
+        return piece, t3
+    z0, z1 = proj.depth[start[piece]], proj.depth[start[piece] + 1]
+    den = z0 * (1 - t3) + t3 * z1
+    return piece, np.clip(np.where(den > 0, t3 * z1 / np.where(den > 0, den, 1), t3), 0.0, 1.0)
+
+
+def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool = False,
+                 crossings=None):
+    """Break points as (chain (B,), u (B,), exact (B,)) and the number of 2D intersections.
+    crossings: optional (piece, t) of exact events found in 3D (surface_crossings)."""
     pl = proj.lines
     start, chain, local = proj.piece_arrays()
     a, b = proj.xy[start], proj.xy[start + 1]
@@ -71,9 +113,13 @@ def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool =
         return same & ((d == 1) | wrap | (d == 0))
 
     ii, jj, ti, tj = find_intersections(a, b, tol, skip=neighbours, brute_force=brute_force)
+    proj.coincident = collinear_pairs(a, b, ii, jj, max(tol, COINCIDENT_PX))
     br_chain = [chain[ii], chain[jj]]
     br_u = [local[ii] + ti, local[jj] + tj]
     br_exact = [np.ones(len(ii), bool), np.ones(len(ii), bool)]
+    if crossings is not None and len(crossings[0]):
+        cp, ct = crossings
+        br_chain.append(chain[cp]); br_u.append(local[cp] + ct); br_exact.append(np.ones(len(cp), bool))
     # cusps: contour pieces whose carrying face flips between front- and back-facing. The
     # interpolated contour's true cusp lies near, not at, that vertex: split every vertex within
     # CUSP_RING pieces so each gets its own ray, and let refine_transitions find the exact point.
@@ -162,6 +208,39 @@ def _qi_on_pieces(proj: Projected, seg: Segments, piece: np.ndarray, t: np.ndarr
     # surface, and a radius there would let a thin part hide nothing behind it
     radius = np.where(seg.kind[rows] == TYPE_CODE["contour"], self_radius(caster.mesh, exclude), 0.0)
     return caster.count_occluders(pts, exclude, camera, self_radius=radius)
+
+
+def hide_coincident(proj: Projected, el: Elementary, qi: np.ndarray, ortho: bool) -> np.ndarray:
+    """Where two pieces lie on one image line, the farther one is behind the nearer (a ray
+    grazing exactly along the nearer line may miss it): add one to its QI. Equal depth (the same
+    3D line twice): the later chain gives way, so the line is drawn once."""
+    if proj.coincident is None or len(proj.coincident[0]) == 0 or len(el.chain) == 0:
+        return qi
+    ci, cj = proj.coincident
+    partners = np.concatenate([np.stack([ci, cj], 1), np.stack([cj, ci], 1)])
+    partners = partners[np.lexsort((partners[:, 1], partners[:, 0]))]
+    lo = np.searchsorted(partners[:, 0], el.mid_piece, side="left")
+    hi = np.searchsorted(partners[:, 0], el.mid_piece, side="right")
+    n = hi - lo
+    if n.sum() == 0:
+        return qi
+    e = np.repeat(np.arange(len(el.chain)), n)
+    q = partners[np.repeat(lo, n) + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)), 1]
+    p = el.mid_piece[e]
+    start = piece_start_points(proj, p)
+    m = proj.xy[start] + el.mid_t[e][:, None] * (proj.xy[start + 1] - proj.xy[start])
+    _, _, depth_p = point_on_piece(proj, p, el.mid_t[e], ortho)
+    qs = piece_start_points(proj, q)
+    qa, qb = proj.xy[qs], proj.xy[qs + 1]
+    d = qb - qa
+    s = np.einsum("ij,ij->i", m - qa, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+    inside = (s > 1e-9) & (s < 1 - 1e-9)
+    _, _, depth_q = point_on_piece(proj, q, np.clip(s, 0, 1), ortho)
+    scale = 1e-9 * np.maximum(np.abs(depth_p), 1.0)
+    behind = (depth_q < depth_p - scale) | ((np.abs(depth_q - depth_p) <= scale) & (q < p))
+    hidden = np.zeros(len(el.chain), bool)
+    hidden[e[inside & behind]] = True
+    return qi + hidden.astype(qi.dtype)
 
 
 def refine_transitions(proj: Projected, seg: Segments, el: Elementary, qi: np.ndarray, caster,

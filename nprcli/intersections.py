@@ -1,0 +1,197 @@
+"""Intersection lines: where two objects (or two distant parts of one mesh) pass through each
+other. Exact triangle–triangle segments, found through a broad phase on bounding boxes.
+
+Broad phase: object pairs whose boxes overlap, then only the triangles inside the overlap,
+hashed into a uniform grid; pairs sharing a cell (and a box overlap) go to the exact test.
+Exact test (Möller): each triangle's two crossings of the other's plane, labelled with the
+contour sign rule s = [d >= 0] so a vertex exactly on the plane never loses the segment; the
+overlap of the two intervals on the planes' common line is the segment. Each end is "edge e of
+one triangle crossing face f of the other", which is also the end of the neighbouring segment:
+that pair is the chaining key (snapped to positions, see ``intersection_segments``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .features import TYPE_CODE, Segments
+from .mesh import Mesh
+
+PAIR_CHUNK = 1 << 20
+
+
+def _cross(a, b):
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
+def _dot(a, b):
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def grid_pairs(lo: np.ndarray, hi: np.ndarray, ids: np.ndarray, cell: float):
+    """Yield candidate (i, j) face-id pairs (i < j) whose boxes share a grid cell and overlap."""
+    if len(ids) < 2:
+        return
+    a = np.floor(lo[ids] / cell).astype(np.int64)
+    b = np.floor(hi[ids] / cell).astype(np.int64)
+    span = b - a + 1
+    count = span.prod(axis=1)
+    owner = np.repeat(np.arange(len(ids)), count)
+    k = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+    sx, sy = span[owner, 0], span[owner, 1]
+    cx = a[owner, 0] + k % sx
+    cy = a[owner, 1] + (k // sx) % sy
+    cz = a[owner, 2] + k // (sx * sy)
+    order = np.lexsort((cz, cy, cx))
+    cx, cy, cz, owner = cx[order], cy[order], cz[order], owner[order]
+    new = np.concatenate([[True], (cx[1:] != cx[:-1]) | (cy[1:] != cy[:-1]) | (cz[1:] != cz[:-1])])
+    start = np.flatnonzero(new)
+    size = np.diff(np.concatenate([start, [len(owner)]]))
+    pos_in = np.arange(len(owner)) - np.repeat(start, size)
+    later = np.repeat(size, size) - pos_in - 1          # members after this one in its cell
+    first = 0
+    n = len(owner)
+    while first < n:
+        csum = np.cumsum(later[first:])
+        last = first + max(1, int(np.searchsorted(csum, PAIR_CHUNK, side="right")))
+        c = later[first:last]
+        i = np.repeat(np.arange(first, last), c)
+        off = np.arange(len(i)) - np.repeat(np.cumsum(c) - c, c)
+        j = i + 1 + off
+        fi, fj = ids[owner[i]], ids[owner[j]]
+        keep = np.all((lo[fi] <= hi[fj]) & (lo[fj] <= hi[fi]), axis=1) & (fi != fj)
+        fi, fj = fi[keep], fj[keep]
+        yield np.minimum(fi, fj), np.maximum(fi, fj)
+        first = last
+
+
+def _crossings(tri: np.ndarray, s: np.ndarray):
+    """The two points where a triangle's edges cross the other plane (sign rule s >= 0).
+
+    tri: (N, 3, 3); s: (N, 3) signed distances. Returns points (N, 2, 3) and edge slots (N, 2)."""
+    lab = s >= 0
+    change = lab != np.roll(lab, -1, axis=1)
+    k0 = np.argmax(change, axis=1)
+    k1 = 2 - np.argmax(change[:, ::-1], axis=1)
+    pts, slots = [], []
+    r = np.arange(len(tri))
+    for k in (k0, k1):
+        j = (k + 1) % 3
+        si, sj = s[r, k], s[r, j]
+        t = si / (si - sj)
+        pts.append(tri[r, k] + t[:, None] * (tri[r, j] - tri[r, k]))
+        slots.append(k)
+    return np.stack(pts, axis=1), np.stack(slots, axis=1)
+
+
+def triangle_pairs_segments(mesh: Mesh, fa: np.ndarray, fb: np.ndarray):
+    """Exact intersection segments of face pairs. Returns (p (S, 2, 3), keys (S, 2), fa, fb)."""
+    v = mesh.vertices
+    A, B = v[mesh.faces[fa]], v[mesh.faces[fb]]
+    nA = _cross(A[:, 1] - A[:, 0], A[:, 2] - A[:, 0])
+    nB = _cross(B[:, 1] - B[:, 0], B[:, 2] - B[:, 0])
+    sB = _dot(B - A[:, None, 0], nA[:, None, :])       # B's corners against A's plane
+    sA = _dot(A - B[:, None, 0], nB[:, None, :])
+    okA = np.abs(nA).sum(axis=1) > 0   # zero-area faces have no plane
+    okB = np.abs(nB).sum(axis=1) > 0
+    straddle = (((sB >= 0).any(1) & (sB < 0).any(1)) & ((sA >= 0).any(1) & (sA < 0).any(1)) & okA & okB)
+    idx = np.flatnonzero(straddle)
+    if len(idx) == 0:
+        return np.zeros((0, 2, 3)), np.zeros((0, 2), np.int64), idx, idx
+    A, B, sA, sB, nA, nB = A[idx], B[idx], sA[idx], sB[idx], nA[idx], nB[idx]
+    fa, fb = fa[idx], fb[idx]
+    pa, ka = _crossings(A, sA)
+    pb, kb = _crossings(B, sB)
+    line = _cross(nA, nB)
+    ta, tb = _dot(pa, line[:, None, :]), _dot(pb, line[:, None, :])
+    a_lo, a_hi = np.argmin(ta, 1), np.argmax(ta, 1)
+    b_lo, b_hi = np.argmin(tb, 1), np.argmax(tb, 1)
+    r = np.arange(len(idx))
+    lo_from_a = ta[r, a_lo] >= tb[r, b_lo]
+    hi_from_a = ta[r, a_hi] <= tb[r, b_hi]
+    t_lo = np.where(lo_from_a, ta[r, a_lo], tb[r, b_lo])
+    t_hi = np.where(hi_from_a, ta[r, a_hi], tb[r, b_hi])
+    good = (t_hi > t_lo) & (a_lo != a_hi) & (b_lo != b_hi)
+    p_lo = np.where(lo_from_a[:, None], pa[r, a_lo], pb[r, b_lo])
+    p_hi = np.where(hi_from_a[:, None], pa[r, a_hi], pb[r, b_hi])
+    fe = mesh.face_edges
+    nf = len(mesh.faces)
+    # key: edge e (of the triangle the point comes from) crossing face f (the other one)
+    key_lo = np.where(lo_from_a, fe[fa, ka[r, a_lo]] * nf + fb, fe[fb, kb[r, b_lo]] * nf + fa)
+    key_hi = np.where(hi_from_a, fe[fa, ka[r, a_hi]] * nf + fb, fe[fb, kb[r, b_hi]] * nf + fa)
+    p = np.stack([p_lo, p_hi], axis=1)[good]
+    keys = np.stack([key_lo, key_hi], axis=1)[good]
+    return p, keys, fa[good], fb[good]
+
+
+def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Segments, np.ndarray]:
+    """Intersection lines between objects (and inside each object when ``within_objects``).
+    Returns the segments and the (S, 2) face pairs they come from."""
+    tri = mesh.vertices[mesh.faces]
+    lo, hi = tri.min(axis=1), tri.max(axis=1)
+    ext = (hi - lo).max(axis=1)
+    cell = 2.0 * float(np.median(ext)) if len(ext) else 1.0
+    cell = max(cell, mesh.diagonal * 1e-9)
+    groups: list[np.ndarray] = []
+    n_obj = len(mesh.object_names)
+    obj_faces = [np.flatnonzero(mesh.face_object == k) for k in range(n_obj)]
+    obj_lo = [lo[f].min(0) if len(f) else None for f in obj_faces]
+    obj_hi = [hi[f].max(0) if len(f) else None for f in obj_faces]
+    candidates = np.zeros(len(mesh.faces), bool)
+    for a in range(n_obj):
+        for b in range(a + 1, n_obj):
+            if obj_lo[a] is None or obj_lo[b] is None:
+                continue
+            olo, ohi = np.maximum(obj_lo[a], obj_lo[b]), np.minimum(obj_hi[a], obj_hi[b])
+            if np.any(olo > ohi):
+                continue
+            for f in (obj_faces[a], obj_faces[b]):
+                inside = np.all((lo[f] <= ohi) & (hi[f] >= olo), axis=1)
+                candidates[f[inside]] = True
+    if within_objects:
+        candidates[:] = True
+    ids = np.flatnonzero(candidates)
+    parts_p, parts_k, parts_a, parts_b = [], [], [], []
+    faces = mesh.faces
+    for fi, fj in grid_pairs(lo, hi, ids, cell):
+        if not within_objects:
+            other = mesh.face_object[fi] != mesh.face_object[fj]
+            fi, fj = fi[other], fj[other]
+        # faces sharing a vertex meet along their shared edge or corner, not through each other
+        share = (faces[fi][:, :, None] == faces[fj][:, None, :]).any(axis=(1, 2))
+        fi, fj = fi[~share], fj[~share]
+        pair = np.unique(fi * len(faces) + fj)
+        fi, fj = pair // len(faces), pair % len(faces)
+        p, k, a, b = triangle_pairs_segments(mesh, fi, fj)
+        parts_p.append(p); parts_k.append(k); parts_a.append(a); parts_b.append(b)
+    if not parts_p or sum(len(x) for x in parts_p) == 0:
+        return Segments.empty(), np.zeros((0, 2), np.int64)
+    p = np.concatenate(parts_p)
+    keys = np.concatenate(parts_k)
+    fa, fb = np.concatenate(parts_a), np.concatenate(parts_b)
+    # the same face pair can appear from several cells: keep one
+    _, first = np.unique(fa * len(faces) + fb, return_index=True)
+    first.sort()
+    p, keys, fa, fb = p[first], keys[first], fa[first], fb[first]
+    # chaining keys from positions: neighbouring segments compute a shared end by the same formula
+    # (edge e crossing face f) and agree bit for bit, but where the curve passes exactly through
+    # an edge of each mesh (symmetric, non-generic input) two formulas give the same point
+    q = np.round((p.reshape(-1, 3) - mesh.bounds[0]) / (mesh.diagonal * 1e-9)).astype(np.int64)
+    from .mesh import unique_rows
+    _, keys = unique_rows(q)
+    keys = keys.reshape(-1, 2)
+    # drop zero-length pieces and duplicates (a curve along a shared edge comes from two pairs)
+    ok = keys[:, 0] != keys[:, 1]
+    p, keys, fa, fb = p[ok], keys[ok], fa[ok], fb[ok]
+    first, _ = unique_rows(np.sort(keys, axis=1))
+    first.sort()
+    p, keys, fa, fb = p[first], keys[first], fa[first], fb[first]
+    n = mesh.face_normals[fa] + mesh.face_normals[fb]
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    verts = np.concatenate([faces[fa], faces[fb]], axis=1)
+    code = TYPE_CODE["intersection"]
+    seg = Segments(p, np.stack([n, n], axis=1), np.full(len(p), code, np.int8), fa, verts,
+                   keys + (code + 1) * (1 << 50), np.zeros(len(p), bool))
+    return seg, np.stack([fa, fb], axis=1)

@@ -133,8 +133,9 @@ def contour_method(quick: bool) -> list[Row]:
 
 def visibility_method(quick: bool) -> list[Row]:
     """One ray per elementary segment vs fixed-step chop-and-cast (ln), against a dense chop."""
+    from .features import TYPE_CODE
     from .raycast import RayCaster
-    from .visibility import point_on_piece, self_radius
+    from .visibility import _qi_on_pieces
 
     rows = []
     mesh, cam, _ = torus_scene(64)
@@ -161,11 +162,12 @@ def visibility_method(quick: bool) -> list[Row]:
         return piece, t, w
 
     def cast(piece, t):
-        pts, _, _ = point_on_piece(proj, piece, t, cam.ortho)
-        ex = seg.verts[proj.lines.piece_seg[piece]]
-        return caster.count_occluders(pts, ex, cam, self_radius=self_radius(mesh, ex)) > 0
+        return _qi_on_pieces(proj, seg, piece, t, caster, cam) > 0
 
+    drawn = np.isin(proj.lines.kind[chain], [TYPE_CODE[k] for k in feats.types])
     ref_piece, ref_t, ref_w = chop(0.05)
+    keep = drawn[ref_piece]
+    ref_piece, ref_t, ref_w = ref_piece[keep], ref_t[keep], ref_w[keep]
     ref = cast(ref_piece, ref_t)
     total = ref_w.sum()
 
@@ -190,8 +192,11 @@ def visibility_method(quick: bool) -> list[Row]:
     err = float(ref_w[mine != ref].sum() / total)
     rows.append(Row("visibility", "elementary-segments", err, "mislabelled_length_fraction", secs,
                     "torus+sphere", rays=n_rays))
+    plen = np.where(drawn, plen, 0.0)  # chop only the drawn curves
     for step in ((8, 2, 0.5) if quick else (16, 8, 4, 2, 1, 0.5)):
         piece, t, w = chop(step)
+        keep = drawn[piece]
+        piece, t, w = piece[keep], t[keep], w[keep]
 
         def run():
             return cast(piece, t)
@@ -200,7 +205,9 @@ def visibility_method(quick: bool) -> list[Row]:
         nper = np.maximum(1, np.ceil(plen / step).astype(int))
         off = np.concatenate([[0], np.cumsum(nper)[:-1]])
         k = np.minimum((ref_t * nper[ref_piece]).astype(int), nper[ref_piece] - 1)
-        theirs = lab[off[ref_piece] + k]
+        full = np.zeros(int(nper.sum()), bool)
+        full[(off[piece] + np.minimum((t * nper[piece]).astype(int), nper[piece] - 1))] = lab
+        theirs = full[off[ref_piece] + k]
         err = float(ref_w[theirs != ref].sum() / total)
         rows.append(Row("visibility", f"chop-{step}px", err, "mislabelled_length_fraction", secs,
                         "torus+sphere", rays=len(piece)))

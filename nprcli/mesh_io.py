@@ -114,9 +114,19 @@ def _numbers(lines: list[str], dtype) -> tuple[np.ndarray, np.ndarray]:
     starts = ~sep & np.concatenate([[True], sep[:-1]])
     line_of = np.cumsum(newline)
     counts = np.bincount(line_of[starts], minlength=len(lines))
-    text = joined.split()
-    values = np.array(text, dtype=np.float64 if dtype is float else np.int64) if text else np.zeros(0, dtype)
+    values = np.fromstring(joined, sep=" ", dtype=np.float64 if dtype is float else np.int64)
+    if len(values) != int(counts.sum()):  # fromstring stops silently at a bad token
+        bad = next((t for t in joined.split() if not _is_number(t, dtype)), "?")
+        raise ValueError(f"bad number '{bad[:40]}'")
     return values, counts
+
+
+def _is_number(token: str, dtype) -> bool:
+    try:
+        (float if dtype is float else int)(token)
+        return True
+    except ValueError:
+        return False
 
 
 def _read_obj(p: Path) -> list[RawObject]:

@@ -99,8 +99,8 @@ def refine_near_contours(mesh: Mesh, corner_normals: np.ndarray, crease_edges: n
     cur, cn = mesh, corner_normals
     smooth_new = np.zeros(len(mesh.vertices), bool)
     cur_creases = crease_edges
+    near = contour_faces(cur, cn, camera)
     for _ in range(max_levels):
-        near = contour_faces(cur, cn, camera)
         if not near.any():
             break
         cand = np.flatnonzero(near | _edge_neighbours(cur, near))
@@ -115,7 +115,17 @@ def refine_near_contours(mesh: Mesh, corner_normals: np.ndarray, crease_edges: n
         mark[cand[err.max(axis=1) > tolerance_px]] = True
         if not mark.any() or len(cur.faces) + 3 * int(mark.sum()) > max_faces:
             break
-        cur, cn, crease_keys, new_smooth = _split(cur, cn, mark, crease_keys)
+        cut = _cut_edges(cur, mark)
+        touched = cut[cur.face_edges].any(axis=1)
+        n_kept = int((~touched).sum())
+        kept_near = near[~touched]
+        cur, cn, crease_keys, new_smooth = _split(cur, cn, cut, crease_keys)
+        # untouched faces keep their place and their normals: only the new ones are re-tested
+        fresh = np.zeros(len(cur.faces) - n_kept, bool)
+        if len(fresh):
+            sub = np.arange(n_kept, len(cur.faces))
+            fresh = _contour_subset(cur, cn, camera, sub)
+        near = np.concatenate([kept_near, fresh])
         smooth_new = np.concatenate([smooth_new, new_smooth])
         levels += 1
         split += int(mark.sum())
@@ -139,6 +149,25 @@ def _geometric_normals_at(mesh: Mesh, cn: np.ndarray, vertex_mask: np.ndarray) -
     return np.where(use, geo, cn)
 
 
+def _cut_edges(mesh: Mesh, mark: np.ndarray) -> np.ndarray:
+    """(E,) edges _split cuts: those of marked faces, closed so no face has exactly two."""
+    fe = mesh.face_edges
+    cut = np.zeros(len(mesh.edges), bool)
+    cut[fe[mark].ravel()] = True
+    while True:
+        promote = cut[fe].sum(axis=1) == 2
+        if not promote.any():
+            return cut
+        cut[fe[promote].ravel()] = True
+
+
+def _contour_subset(mesh: Mesh, cn: np.ndarray, camera: Camera, faces: np.ndarray) -> np.ndarray:
+    x = mesh.vertices[mesh.faces[faces]]
+    d = (cn[faces] * camera.view_vectors(x)).sum(axis=2)
+    s = d >= 0
+    return s.any(axis=1) & ~s.all(axis=1)
+
+
 def _edge_keys(edges: np.ndarray, nv: int) -> np.ndarray:
     return edges[:, 0].astype(np.int64) * (nv + 1) + edges[:, 1]
 
@@ -156,19 +185,11 @@ def _edge_neighbours(mesh: Mesh, mask: np.ndarray) -> np.ndarray:
     return hot[fe].any(axis=1) & ~mask
 
 
-def _split(mesh: Mesh, cn: np.ndarray, mark: np.ndarray, crease_keys: np.ndarray):
-    """Red-green split: marked faces 1-to-4, their neighbours 1-to-2 or 1-to-3 (conforming)."""
+def _split(mesh: Mesh, cn: np.ndarray, cut: np.ndarray, crease_keys: np.ndarray):
+    """Red-green split along the ``cut`` edges (from _cut_edges): faces with three cut edges
+    1-to-4, faces with one 1-to-2, so the mesh stays conforming."""
     f, fe = mesh.faces, mesh.face_edges
     nv = len(mesh.vertices)
-    cut = np.zeros(len(mesh.edges), bool)
-    cut[fe[mark].ravel()] = True
-    # faces with two cut edges would become 3 slivers-prone triangles; promote them to red
-    while True:
-        n_cut = cut[fe].sum(axis=1)
-        promote = (n_cut == 2)
-        if not promote.any():
-            break
-        cut[fe[promote].ravel()] = True
     cut_ids = np.flatnonzero(cut)
     mid_id = np.full(len(mesh.edges), -1, np.int64)
     mid_id[cut_ids] = nv + np.arange(len(cut_ids))

@@ -8,7 +8,7 @@ varies are filled outline paths from :mod:`nprcli.outline`.
 
 from __future__ import annotations
 
-from xml.sax.saxutils import escape, quoteattr
+from html import escape  # xml.sax.saxutils would pull in urllib (15 ms of start-up)
 
 import numpy as np
 
@@ -59,13 +59,13 @@ def write_svg(layers: list[Layer], width: int, height: int, dpi: float, backgrou
            f'width="{fmt_num(width * mm, 3)}mm" height="{fmt_num(height * mm, 3)}mm" '
            f'viewBox="0 0 {width} {height}">']
     meta = " ".join(f"{k}={v}" for k, v in metadata.items())
-    out.append(f"<metadata>{escape(meta)}</metadata>")
+    out.append(f"<metadata>{escape(meta, quote=False)}</metadata>")
     if background:
         out.append(f'<rect id="background" x="0" y="0" width="{width}" height="{height}" '
                    f'fill="{background}"/>')
     for layer in layers:
-        label = quoteattr(f"{layer.index} {layer.name}")
-        out.append(f'<g id="layer{layer.index}" inkscape:groupmode="layer" inkscape:label={label}>')
+        label = escape(f"{layer.index} {layer.name}", quote=True)
+        out.append(f'<g id="layer{layer.index}" inkscape:groupmode="layer" inkscape:label="{label}">')
         for k, m in enumerate(layer.marks):
             el = mark_element(m, f"l{layer.index}s{k}", plotter_pen_px if layer.plotter else None)
             if el:

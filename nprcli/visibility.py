@@ -18,8 +18,8 @@ from .sweep import collinear_pairs, find_intersections
 
 U_EPS = 1e-9  # chain-parameter tolerance when merging split points
 COINCIDENT_PX = 1e-6  # pieces this close to one image line are the same drawn line
-CUSP_RING = 2  # contour vertices this many pieces around a front/back flip get their own split
-BISECT_STEPS = 14  # rays per visibility transition near a cusp (2^-14 of the span between rays)
+CUSP_RING = 1  # contour vertices this many pieces around a front/back flip get their own split
+BISECT_STEPS = 10  # rays per visibility transition near a cusp (2^-10 of the span between rays)
 
 
 @dataclass

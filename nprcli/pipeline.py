@@ -61,6 +61,7 @@ class Pipeline:
     features: Features = field(default_factory=Features)
     stats: Stats = field(default_factory=Stats)
     caster: object = None  # a RayCaster to reuse (frame sequences); built on demand otherwise
+    supersample: int = 1   # G-buffer sub-samples per pixel side
 
     def wants(self, kind: str) -> bool:
         """Extract this type: drawn, or needed to split other curves where they pass behind it."""
@@ -235,6 +236,18 @@ class Pipeline:
             from .raycast import RayCaster
             self.caster = RayCaster(self.surface)
         return self.caster
+
+    @stage
+    def gbuffer(self):
+        """Primary rays per pixel: depth, normals, ids, shading. Only fills, image-space edges
+        and z-buffer visibility ask for it."""
+        from .gbuffer import render_gbuffer
+        caster = self.ray_caster
+        before = caster.rays_cast
+        gb = render_gbuffer(caster, self.surface_normals, self.camera, self.supersample)
+        self.stats.count("rays", caster.rays_cast - before)
+        self.stats.count("rays_gbuffer", caster.rays_cast - before)
+        return gb
 
     @stage
     def visibility(self) -> np.ndarray:

@@ -23,8 +23,9 @@ def _polys(mark, width_override):
 
 
 def render_png(layers: list[Layer], width: int, height: int, background: str | None,
-               plotter_pen_px: float | None = None) -> Image.Image:
-    """RGBA image (opaque when there is a background)."""
+               plotter_pen_px: float | None = None, underlay: np.ndarray | None = None) -> Image.Image:
+    """RGBA image (opaque when there is a background). ``underlay``: (H, W, 4) float RGBA in
+    0..1, straight alpha (fills), composited over the background below the lines."""
     s = SUPERSAMPLE
     if background:
         bg = np.array(color_rgb(background)) * 255.0
@@ -32,6 +33,10 @@ def render_png(layers: list[Layer], width: int, height: int, background: str | N
         base[..., :3], base[..., 3] = bg, 255.0
     else:
         base = np.zeros((height, width, 4), np.float64)
+    if underlay is not None:
+        a = underlay[..., 3:4]
+        base[..., :3] = base[..., :3] * (1 - a) + underlay[..., :3] * 255.0 * a
+        base[..., 3] = base[..., 3] * (1 - a[..., 0]) + 255.0 * a[..., 0]
     for layer in layers:
         colour = Image.new("RGB", (width * s, height * s), (0, 0, 0))   # premultiplied
         cover = Image.new("L", (width * s, height * s), 0)

@@ -51,6 +51,23 @@ class RenderRequest:
     tolerance: float | None = None             # px; None = the style's
 
 
+@dataclass
+class FillOutput:
+    """What the fill stages made: raster (H, W, 4) float RGBA in 0..1 for PNG (None: nothing),
+    svg: SVG element strings (flat regions, dots), layers: vector marks (hatch lines, stipple
+    dots) that are strokes like any other and draw below the line layers."""
+
+    raster: np.ndarray | None = None
+    svg: list = field(default_factory=list)
+    layers: list = field(default_factory=list)
+
+
+def build_fills(style: Style, pipe: Pipeline, seed: int, plotter: bool) -> FillOutput:
+    """Run the fills the style asks for, in order (each is a stage of its own)."""
+    from .fills import run_fills
+    return run_fills(style, pipe, seed, plotter)
+
+
 def format_of(path: str, fmt: str | None) -> str:
     if fmt:
         return fmt
@@ -120,27 +137,31 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
     plotter = style.plotter.enabled
     with stats.stage("style"):
         layers = build_layers(style, strokes, camera, seed, plotter, stats)
+    fills = build_fills(style, pipe, seed, plotter) if style.fills else None
+    if fills is not None:
+        layers = fills.layers + layers
     stats.count("marks", sum(len(l.marks) for l in layers))
     pen_px = style.plotter.pen_width / 25.4 * style.page.dpi if plotter else None
     meta = {"generator": f"npr {__version__}", "model": Path(req.model).name, "style": style.name,
             "style_hash": style_hash(style), "seed": seed}
     for path, fmt in req.outputs:
         with stats.stage(f"write_{fmt}"):
-            data = _encode(fmt, layers, strokes, style, camera, int(width), int(height), meta, pen_px)
+            data = _encode(fmt, layers, strokes, style, camera, int(width), int(height), meta, pen_px, fills)
             write_atomic(path, data)
     return stats.as_dict()
 
 
-def _encode(fmt, layers, strokes, style, camera, width, height, meta, pen_px) -> bytes:
+def _encode(fmt, layers, strokes, style, camera, width, height, meta, pen_px, fills=None) -> bytes:
     if fmt == "svg":
         from .svg_out import write_svg
         return write_svg(layers, width, height, style.page.dpi, style.page.background, meta,
-                         pen_px).encode()
+                         pen_px, fills.svg if fills is not None else ()).encode()
     if fmt == "png":
         import io
 
         from .png_out import render_png
-        img = render_png(layers, width, height, style.page.background, pen_px)
+        img = render_png(layers, width, height, style.page.background, pen_px,
+                         fills.raster if fills is not None else None)
         buf = io.BytesIO()
         img.save(buf, format="PNG")
         return buf.getvalue()

@@ -228,6 +228,13 @@ class LineSet:
 
 
 @dataclass(frozen=True)
+class Fill:
+    """A surface fill drawn under the lines (see nprcli/fills)."""
+
+    type: str = opt("toon", "enum", "fill method", choices=("toon", "sketch", "stipple", "hatch", "engrave"))
+
+
+@dataclass(frozen=True)
 class Style:
     """A complete style.  ``Style()`` is the default style."""
 
@@ -238,6 +245,7 @@ class Style:
     line_sets: list = opt([LineSet()], "array", "line sets, drawn in order", items=Spec("object", cls=LineSet),
                           min_items=1)
     plotter: Plotter = opt(Plotter, "object", "pen-plotter mode")
+    fills: list = opt([], "array", "surface fills under the lines, drawn in order", items=Spec("object", cls=Fill))
     seed: Optional[int] = opt(None, "int", "random seed; the CLI --seed wins; null = 0", nullable=True, min=0)
 
     def __post_init__(self):

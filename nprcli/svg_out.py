@@ -50,8 +50,9 @@ def mark_element(m: Mark, ident: str, plotter_width: float | None) -> str:
 
 
 def write_svg(layers: list[Layer], width: int, height: int, dpi: float, background: str | None,
-              metadata: dict, plotter_pen_px: float | None = None) -> str:
-    """The whole document as a string."""
+              metadata: dict, plotter_pen_px: float | None = None, underlay: list[str] = ()) -> str:
+    """The whole document as a string. ``underlay``: SVG elements (fills) drawn in their own
+    layer above the background and below every line layer."""
     mm = 25.4 / dpi
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
            f'<svg xmlns="http://www.w3.org/2000/svg" '
@@ -63,6 +64,10 @@ def write_svg(layers: list[Layer], width: int, height: int, dpi: float, backgrou
     if background:
         out.append(f'<rect id="background" x="0" y="0" width="{width}" height="{height}" '
                    f'fill="{background}"/>')
+    if underlay:
+        out.append('<g id="fills" inkscape:groupmode="layer" inkscape:label="0 fills">')
+        out.extend(underlay)
+        out.append("</g>")
     for layer in layers:
         label = escape(f"{layer.index} {layer.name}", quote=True)
         out.append(f'<g id="layer{layer.index}" inkscape:groupmode="layer" inkscape:label="{label}">')

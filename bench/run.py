@@ -105,14 +105,24 @@ def ray_throughput() -> None:
     print()
 
 
+def accuracy() -> None:
+    print("## Accuracy against time (npr bench accuracy --quick): bench/out/accuracy.csv, accuracy.png")
+    out = ROOT / "bench" / "out"
+    out.mkdir(parents=True, exist_ok=True)
+    subprocess.run([NPR, "bench", "accuracy", "--quick", "--out-dir", str(out)], check=True)
+    print()
+
+
 def main() -> None:
-    which = sys.argv[1:] or ["e2e", "sweep", "rays"]
+    which = sys.argv[1:] or ["e2e", "sweep", "rays", "accuracy"]
     if "e2e" in which:
         end_to_end()
     if "sweep" in which:
         sweep_vs_brute()
     if "rays" in which:
         ray_throughput()
+    if "accuracy" in which:
+        accuracy()
 
 
 if __name__ == "__main__":

@@ -300,3 +300,40 @@ def write_csv(rows: list[Row], path) -> None:
         w.writerow([r.knob, r.setting, f"{r.error:.6g}", r.error_unit, f"{r.seconds:.6f}", r.scene,
                     f"{r.length_ratio:.6g}", r.rays])
     write_atomic(path, buf.getvalue().encode())
+
+
+def write_plot(rows: list[Row], path) -> None:
+    """accuracy.png: error against time, one panel per knob (contours split by scene)."""
+    import io
+
+    from .atomic import write_atomic
+    from .plot import grid_plot
+
+    def series_of(sel, label_of):
+        out: dict = {}
+        for r in sel:
+            x, y = out.setdefault(label_of(r), ([], []))
+            x.append(max(r.seconds, 1e-6))
+            y.append(max(r.error, 1e-6))
+        return out
+
+    panels = []
+    for scene in ("sphere", "torus"):
+        sel = [r for r in rows if r.knob == "contour_method" and r.scene == scene]
+        if sel:
+            panels.append((f"contour method on the {scene} (points: mesh resolutions)", "seconds",
+                           "Hausdorff px", series_of(sel, lambda r: r.setting.split("@")[0])))
+    groups = {}
+    for r in rows:
+        if r.knob != "contour_method":
+            groups.setdefault(r.knob, []).append(r)
+    for knob, sel in groups.items():
+        if knob == "visibility":
+            label = lambda r: "chop-and-cast (ln)" if r.setting.startswith("chop") else r.setting
+        else:
+            label = lambda r, k=knob: k
+        panels.append((knob, "seconds", sel[0].error_unit, series_of(sel, label)))
+    img = grid_plot(panels)
+    buf = io.BytesIO()
+    img.save(buf, format="PNG")
+    write_atomic(path, buf.getvalue())

@@ -195,6 +195,38 @@ def style_schema():
     click.echo(json.dumps(json_schema(), indent=2))
 
 
+@main.group()
+def bench():
+    """Benchmarks that are part of the product (accuracy against time)."""
+
+
+@bench.command("accuracy")
+@click.option("--quick", is_flag=True, help="Fewer settings: finishes in under a minute.")
+@click.option("--out-dir", default=".", show_default=True, help="Where accuracy.csv and accuracy.png go.")
+@click.option("--knob", "knobs", multiple=True, help="Only these knobs (repeatable).")
+def bench_accuracy(quick, out_dir, knobs):
+    """Sweep every accuracy knob against analytic ground truth; write accuracy.csv and
+    accuracy.png (error against time per knob) and print the table."""
+    from pathlib import Path
+
+    from .accuracy import KNOBS, run_all, write_csv, write_plot
+
+    for k in knobs:
+        if k not in KNOBS:
+            raise NprError(f"--knob: unknown knob '{k}' (known: {', '.join(KNOBS)})")
+    out = Path(out_dir)
+    if not out.is_dir():
+        raise NprError(f"{out_dir}: no such folder")
+    rows = run_all(quick, knobs or None)
+    write_csv(rows, out / "accuracy.csv")
+    write_plot(rows, out / "accuracy.png")
+    click.echo(f"{'knob':15s} {'setting':34s} {'error':>10s} {'unit':28s} {'seconds':>9s} {'len ratio':>9s}")
+    for r in rows:
+        click.echo(f"{r.knob:15s} {r.setting:34s} {r.error:10.4g} {r.error_unit:28s} {r.seconds:9.4f} "
+                   f"{r.length_ratio:9.3f}")
+    click.echo(f"wrote {out / 'accuracy.csv'} and {out / 'accuracy.png'}")
+
+
 from .cli_batch import batch  # noqa: E402  (the batch command lives in its own module)
 
 main.add_command(batch)

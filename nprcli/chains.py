@@ -35,6 +35,33 @@ class Polylines:
         return self.offsets - np.arange(len(self.offsets))
 
 
+def edge_chains(edges: np.ndarray) -> np.ndarray:
+    """(K,) chain label of each edge (K, 2): edges joined through vertices shared by exactly two
+    of them (a junction of three or more ends every chain there). Vectorized hook-and-jump."""
+    k = len(edges)
+    flat = edges.reshape(-1)
+    order = np.argsort(flat, kind="stable")
+    sv = flat[order]
+    new = np.concatenate([[True], sv[1:] != sv[:-1]])
+    gid = np.cumsum(new) - 1
+    counts = np.bincount(gid)
+    starts = np.flatnonzero(new & (counts[gid] == 2))
+    a, b = order[starts] // 2, order[starts + 1] // 2
+    label = np.arange(k)
+    while len(a):
+        m = np.minimum(label[a], label[b])
+        new_label = label.copy()
+        np.minimum.at(new_label, label[a], m)
+        np.minimum.at(new_label, label[b], m)
+        new_label = new_label[new_label]
+        new_label = new_label[new_label]
+        if np.array_equal(new_label, label):
+            break
+        label = new_label
+    _, dense = np.unique(label, return_inverse=True)
+    return dense.reshape(-1)
+
+
 def chain_segments(seg: Segments) -> Polylines:
     """Join segments that share an endpoint key into maximal chains.
 

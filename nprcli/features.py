@@ -109,14 +109,14 @@ def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> 
         nrm = na + t[:, None] * (nb - na)
         edge = mesh.face_edges[faces, k]
         ends.append((pt, nrm, edge, k))
-    smooth = _smooth_edge_mask(mesh, corner_normals)
     keys = []
     for pt, nrm, edge, k in ends:
         own = len(mesh.edges) + 3 * faces + k               # crease edge: the far side differs
-        keys.append(np.where(smooth[edge], edge, own))
+        keys.append(np.where(_smooth_edge_mask(mesh, corner_normals, edge), edge, own))
     p = np.stack([ends[0][0], ends[1][0]], axis=1)
     normal = np.stack([ends[0][1], ends[1][1]], axis=1)
-    front = face_front(mesh, camera)[faces] > 0
+    view = camera.view_vectors(mesh.face_centers[faces])
+    front = _dot3(mesh.face_normals[faces], view) > 0
     return Segments(p, normal, np.full(len(faces), TYPE_CODE["contour"], np.int8), faces,
                     f[faces], np.stack(keys, axis=1), front)
 

@@ -136,20 +136,25 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
     cell = max(cell, mesh.diagonal * 1e-9)
     groups: list[np.ndarray] = []
     n_obj = len(mesh.object_names)
-    obj_faces = [np.flatnonzero(mesh.face_object == k) for k in range(n_obj)]
-    obj_lo = [lo[f].min(0) if len(f) else None for f in obj_faces]
-    obj_hi = [hi[f].max(0) if len(f) else None for f in obj_faces]
+    # objects' faces are contiguous (Mesh.from_objects concatenates them): boxes by reduceat
+    order = np.argsort(mesh.face_object, kind="stable")
+    counts = np.bincount(mesh.face_object, minlength=n_obj)
+    offsets = np.concatenate([[0], np.cumsum(counts)])
+    present = np.flatnonzero(counts)
+    obj_lo = np.full((n_obj, 3), np.inf)
+    obj_hi = np.full((n_obj, 3), -np.inf)
+    if len(present):
+        obj_lo[present] = np.minimum.reduceat(lo[order], offsets[present], axis=0)
+        obj_hi[present] = np.maximum.reduceat(hi[order], offsets[present], axis=0)
+    overlap = np.all((obj_lo[:, None] <= obj_hi[None]) & (obj_lo[None] <= obj_hi[:, None]), axis=2)
+    np.fill_diagonal(overlap, False)
     candidates = np.zeros(len(mesh.faces), bool)
-    for a in range(n_obj):
-        for b in range(a + 1, n_obj):
-            if obj_lo[a] is None or obj_lo[b] is None:
-                continue
-            olo, ohi = np.maximum(obj_lo[a], obj_lo[b]), np.minimum(obj_hi[a], obj_hi[b])
-            if np.any(olo > ohi):
-                continue
-            for f in (obj_faces[a], obj_faces[b]):
-                inside = np.all((lo[f] <= ohi) & (hi[f] >= olo), axis=1)
-                candidates[f[inside]] = True
+    for a, b in zip(*np.nonzero(np.triu(overlap))):
+        olo, ohi = np.maximum(obj_lo[a], obj_lo[b]), np.minimum(obj_hi[a], obj_hi[b])
+        for k in (a, b):
+            f = order[offsets[k]:offsets[k + 1]]
+            inside = np.all((lo[f] <= ohi) & (hi[f] >= olo), axis=1)
+            candidates[f[inside]] = True
     if within_objects:
         candidates[:] = True
     ids = np.flatnonzero(candidates)

@@ -30,6 +30,12 @@ def _weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return used_vertices, new_faces, len(vertices) - len(used_vertices)
 
 
+def scatter_add(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """(n, K) sums of (M, K) values by index — np.add.at, but through bincount (~10x faster)."""
+    return np.stack([np.bincount(index, weights=values[:, k], minlength=n) for k in range(values.shape[1])],
+                    axis=1)
+
+
 def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Like ``np.unique(a, axis=0, return_index=True, return_inverse=True)`` for (N, K) ints,
     via lexsort (several times faster). Returns (first index of each group, group of each row)."""
@@ -253,8 +259,7 @@ class Mesh:
             label = corner_vertex + 0  # one group per vertex
         else:
             label = self._corner_groups(np.flatnonzero(smooth))
-        sums = np.zeros((label.max() + 1, 3))
-        np.add.at(sums, label, np.repeat(fn, 3, axis=0))
+        sums = scatter_add(label, np.repeat(fn, 3, axis=0), label.max() + 1)
         length = np.linalg.norm(sums, axis=1)
         ok = length > 0
         sums[ok] /= length[ok, None]

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import features as ft
 from .camera import Camera
-from .chains import Polylines, chain_segments, clip_polylines, view_planes
+from .chains import Polylines, chain_segments, clip_polylines, edge_chains, view_planes
 from .mesh import Mesh
 from .stats import Stats
 from .strokes import Stroke, build_strokes
@@ -110,19 +110,18 @@ class Pipeline:
         ids = self.mesh.crease_edges(self.features.crease_angle, CREASE_CONTRAST)
         if len(ids) == 0:
             return ids
-        seg = ft.edge_segments(self.mesh, ids, "crease", self.camera)
-        pl = chain_segments(seg)
-        pieces = np.diff(pl.offsets) - 1
-        po = pl.piece_offsets()
-        step = np.linalg.norm(np.diff(pl.points, axis=0), axis=1)
-        csum = np.concatenate([[0.0], np.cumsum(step)])
-        length = csum[pl.offsets[1:] - 1] - csum[pl.offsets[:-1]]
-        angle = np.degrees(np.arccos(self.mesh.edge_cos_dihedral[ids[pl.piece_seg]]))
-        sharp = np.minimum.reduceat(angle, po[:-1]) >= CREASE_SHARP if len(angle) else np.zeros(0, bool)
-        good = (length >= CREASE_MIN_LENGTH * self.mesh.diagonal) & ((pieces >= CREASE_MIN_EDGES) | sharp)
-        keep = np.repeat(good, pieces)
+        comp = edge_chains(self.mesh.edges[ids])
+        n = comp.max() + 1
+        length = np.bincount(comp, weights=np.linalg.norm(np.diff(self.mesh.vertices[self.mesh.edges[ids]], axis=1)[:, 0], axis=1), minlength=n)
+        pieces = np.bincount(comp, minlength=n)
+        angle = np.degrees(np.arccos(self.mesh.edge_cos_dihedral[ids]))
+        min_angle = np.full(n, np.inf)
+        np.minimum.at(min_angle, comp, angle)
+        good = (length >= CREASE_MIN_LENGTH * self.mesh.diagonal) & ((pieces >= CREASE_MIN_EDGES)
+                                                                      | (min_angle >= CREASE_SHARP))
+        keep = good[comp]
         self.stats.count("crease_edges_dropped_as_noise", len(ids) - int(keep.sum()))
-        return np.sort(ids[pl.piece_seg[keep]])
+        return ids[keep]
 
     @stage
     def contours(self) -> ft.Segments:

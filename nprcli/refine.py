@@ -103,16 +103,14 @@ def refine_near_contours(mesh: Mesh, corner_normals: np.ndarray, crease_edges: n
     for _ in range(max_levels):
         if not near.any():
             break
+        # contour faces first: when they are all within tolerance we are done, and a dense mesh
+        # never pays for the neighbour ring
+        near_ids = np.flatnonzero(near)
+        if _face_errors(cur, cn, camera, near_ids).max(initial=0.0) <= tolerance_px:
+            break
         cand = np.flatnonzero(near | _edge_neighbours(cur, near))
-        err = edge_error_px(cur, cn[cand], camera, cand)
-        # an edge whose two faces disagree in normals (crease, boundary) never gets a PN bulge
-        fe = cur.face_edges[cand]
-        smooth = np.zeros(len(cur.edges), bool)
-        used = np.unique(fe)
-        smooth[used] = _smooth_edges(cur, cn, used)
-        err = np.where(smooth[fe], err, 0.0)
         mark = np.zeros(len(cur.faces), bool)
-        mark[cand[err.max(axis=1) > tolerance_px]] = True
+        mark[cand[_face_errors(cur, cn, camera, cand) > tolerance_px]] = True
         if not mark.any() or len(cur.faces) + 3 * int(mark.sum()) > max_faces:
             break
         cut = _cut_edges(cur, mark)
@@ -140,13 +138,25 @@ def _geometric_normals_at(mesh: Mesh, cn: np.ndarray, vertex_mask: np.ndarray) -
     """New vertices on smooth edges take their normals from the refined geometry (area-weighted
     over their faces), so the contour computed from the normals is the refined surface's own and
     rays toward it do not cross the sheet they lie on; other vertices keep their normals."""
-    acc = np.zeros((len(mesh.vertices), 3))
-    np.add.at(acc, mesh.faces.reshape(-1), np.repeat(mesh._face_cross, 3, axis=0))
+    from .mesh import scatter_add
+    acc = scatter_add(mesh.faces.reshape(-1), np.repeat(mesh._face_cross, 3, axis=0), len(mesh.vertices))
     length = np.linalg.norm(acc, axis=1, keepdims=True)
     ok = (length[:, 0] > 0) & vertex_mask
     geo = acc[mesh.faces] / np.where(length > 0, length, 1.0)[mesh.faces]
     use = ok[mesh.faces][..., None]
     return np.where(use, geo, cn)
+
+
+def _face_errors(mesh: Mesh, cn: np.ndarray, camera: Camera, faces: np.ndarray) -> np.ndarray:
+    """(K,) worst PN edge bulge in px of the given faces; an edge whose two faces disagree in
+    normals (crease, boundary) never gets a bulge."""
+    if len(faces) == 0:
+        return np.zeros(0)
+    err = edge_error_px(mesh, cn[faces], camera, faces)
+    fe = mesh.face_edges[faces]
+    used, inv = np.unique(fe, return_inverse=True)
+    smooth = _smooth_edges(mesh, cn, used)[inv.reshape(fe.shape)]
+    return np.where(smooth, err, 0.0).max(axis=1)
 
 
 def _cut_edges(mesh: Mesh, mark: np.ndarray) -> np.ndarray:

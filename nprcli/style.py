@@ -10,6 +10,7 @@ document order wins.
 
 from __future__ import annotations
 
+import contextvars
 import copy
 import dataclasses
 import difflib
@@ -204,6 +205,65 @@ class Jitter:
     overdraw: int = opt(1, "int", "number of repeated strokes", min=1, max=8)
 
 
+# directory of the style file being parsed: texture files are relative to it (see parse_style)
+_STYLE_DIR: contextvars.ContextVar = contextvars.ContextVar("npr_style_dir", default=None)
+TEXTURE_TYPES = ("pencil", "brush", "charcoal", "felt", "image")
+
+
+@dataclass(frozen=True)
+class StrokeTexture:
+    """Ink texture mapped onto every stroke (see nprcli/stroke_textures and nprcli/strips).
+
+    PNG output samples the texture (bilinear, mipmapped) on each stroke's strip mesh: across the
+    stroke 0..1, along it arc length / (width * aspect) so the texture keeps its aspect ratio.
+    SVG output cannot texture: it draws an outline whose width follows the texture's profile
+    (the column-average coverage along the stroke)."""
+
+    type: str = opt("pencil", "enum", "procedural texture, or 'image' for a PNG 'file'", choices=TEXTURE_TYPES)
+    file: Optional[str] = opt(None, "str", "image: PNG file (relative to the style file); its width runs along "
+                              "the stroke; ink = alpha if it has transparency, else darkness", nullable=True)
+    seed: int = opt(0, "int", "seed of the procedural texture", min=0)
+    scale: float = opt(1.0, "float", "texture length along the stroke, relative to aspect-preserving", gt=0)
+    strength: float = opt(1.0, "float", "0 = flat ink, 1 = full texture", min=0, max=1)
+
+    def __post_init__(self):
+        path = None
+        if self.file is not None:
+            path = Path(self.file).expanduser()
+            base = _STYLE_DIR.get()
+            if not path.is_absolute() and base is not None:
+                path = Path(base) / path
+        object.__setattr__(self, "_path", path)
+
+    @property
+    def path(self) -> Optional[Path]:
+        """The texture file resolved against the style file's directory (None: procedural)."""
+        return self._path
+
+    def _check(self):
+        if self.type == "image" and self.file is None:
+            return ("type",), "type 'image' needs 'file'"
+        if self.file is not None and self.type != "image":
+            return ("file",), "a texture 'file' needs type: image"
+        if self.file is not None and not self._path.is_file():
+            return ("file",), f"texture file not found: {self._path}"
+        return None
+
+
+@dataclass(frozen=True)
+class StrokeShape:
+    """Stylized edges by turning angle (see nprcli/turning): each polyline edge E1 becomes a curve
+    bulging left, a straight line or a curve bulging right, from E1.E2 with the next edge E2."""
+
+    type: str = opt("turning", "enum", "shape rule", choices=("turning",))
+    angle: float = opt(45.0, "float", "d in degrees: E1.E2 < -cos d: leftward; > cos d: rightward; "
+                       "else straight", gt=0, max=89.9)
+    randomness: float = opt(0.0, "float", "probability that an edge's shape is drawn at random instead",
+                            min=0, max=1)
+    bulge: float = opt(0.2, "float", "height of a curved edge as a fraction of its length", min=0, max=1)
+    seed: int = opt(0, "int", "seed of the random choice", min=0)
+
+
 @dataclass(frozen=True)
 class LineSet:
     """One pass of strokes: a selection plus how to draw it."""
@@ -225,6 +285,10 @@ class LineSet:
     jitter: Optional[Jitter] = opt(None, "object", "hand-drawn noise", nullable=True, cls=Jitter)
     simplify: float = opt(0.0, "float", "polyline simplification tolerance in px (0 = off)", min=0)
     min_length: float = opt(0.0, "float", "drop strokes shorter than this, px", min=0)
+    texture: Optional[StrokeTexture] = opt(None, "object", "ink texture on the strokes (PNG); SVG gets a "
+                                           "width profile", nullable=True, cls=StrokeTexture)
+    stroke_shape: Optional[StrokeShape] = opt(None, "object", "stylized edges by turning angle",
+                                              nullable=True, cls=StrokeShape)
 
 
 @dataclass(frozen=True)
@@ -232,6 +296,58 @@ class Fill:
     """A surface fill drawn under the lines (see nprcli/fills)."""
 
     type: str = opt("toon", "enum", "fill method", choices=("toon", "sketch", "stipple", "hatch", "engrave"))
+    objects: list = opt([], "array", "restrict the fill to these objects: names, or decimal indices as strings "
+                        "(e.g. '0'); empty = every object", items=Spec("str"))
+    light: Optional[tuple] = opt(None, "array", "direction toward the light in camera space (x right, y up, "
+                                 "z toward the viewer); null = a headlight [0, 0, 1]", nullable=True,
+                                 items=(num(), num(), num()))
+    # toon (Lake et al.): C = a_g a_m + a_l a_m + d_l d_m max(L.n, 0), L.n indexing a 1D texture
+    material: str = opt("#e0a060", "color", "toon: material colour (a_m = d_m) for the default 2-texel texture")
+    ambient: float = opt(0.45, "float", "toon: a_g + a_l, the ambient light of the default texture", min=0, max=1)
+    diffuse: float = opt(0.55, "float", "toon: d_l, the diffuse light of the default texture", min=0, max=1)
+    texture: Optional[list] = opt(None, "array", "toon: a 1D texture, colours of evenly spaced texels (texel i "
+                                  "centred at (i + 0.5) / n); null = the 2-texel shadow/lit texture of the "
+                                  "material", nullable=True, min_items=1, items=Spec("color"))
+    gradient: Optional[list] = opt(None, "array", "toon: colour stops [position 0..1, colour] sorted by position "
+                                   "(instead of a texture)", nullable=True, min_items=1,
+                                   items=Spec("array", items=(num(min=0, max=1), Spec("color"))))
+    lookup: str = opt("nearest", "enum", "toon: texture lookup", choices=("nearest", "linear"))
+    bands: int = opt(8, "int", "toon: flat bands per linear gradient in SVG output", min=2, max=64)
+    # marks (stipple, hatch, engrave lines)
+    color: str = opt("#000000", "color", "ink colour of dots, hatches and engraved lines")
+    thickness: float = opt(1.0, "float", "stipple dot diameter / hatch line width in px", gt=0)
+    spacing: float = opt(4.0, "float", "stipple cell size / hatch particle spacing in px", gt=0)
+    gamma: float = opt(1.0, "float", "tone curve: darkness ** gamma (< 1 darkens, > 1 lightens)", gt=0)
+    ambient_tone: float = opt(0.0, "float", "stipple/hatch/engrave/sketch: brightness = a + (1 - a) max(L.n, 0)",
+                              min=0, max=1)
+    bright: float = opt(0.85, "float", "hatch: brightness above which a particle is in a bright spot (no hatch)",
+                        min=0, max=1)
+    length: float = opt(0.04, "float", "hatch: world-space hatch length as a fraction of the model diagonal", gt=0)
+    max_piece: float = opt(4.0, "float", "hatch: longest straight piece of a hatch line on screen, px", gt=0)
+    # engrave (Leister): plane families
+    planes: list = opt([[1.0, 0.35, 0.0, 0.0, 0.012]], "array",
+                       "engrave: plane families [e_x, e_y, e_z, e_4, a]: world normal e, offset e_4 and period a "
+                       "(both fractions of the model diagonal)", min_items=1,
+                       items=Spec("array", items=(num(), num(), num(), num(), num(gt=0))))
+    combine: str = opt("product", "enum", "engrave: how families combine (product: crossing hatches; max: only "
+                       "where every family inks)", choices=("product", "max"))
+    strength: float = opt(0.9, "float", "engrave: line width as a fraction of the period at full darkness",
+                          min=0, max=1)
+    # sketch (Lake et al. pencil)
+    levels: int = opt(8, "int", "sketch: stroke textures in the table (density steps)", min=2, max=32)
+    tile: int = opt(128, "int", "sketch: stroke texture size in px", min=16, max=1024)
+    paper: bool = opt(True, "bool", "sketch: draw a paper texture over the whole page")
+
+    def _check(self):
+        if self.light is not None and not any(self.light):
+            return ("light",), "must not be all zero"
+        for i in range(1, len(self.gradient or ())):
+            if self.gradient[i][0] < self.gradient[i - 1][0]:
+                return ("gradient", i, 0), "stops must be sorted by position"
+        for i, p in enumerate(self.planes):
+            if not any(p[:3]):
+                return ("planes", i), "plane normal must not be all zero"
+        return None
 
 
 @dataclass(frozen=True)
@@ -398,11 +514,14 @@ def parse_style(text: str, filename: str) -> Style:
     doc = load_marked(text, filename)
     if doc.data is None:
         raise StyleError(f"{filename}:1:1: <root>: empty style file (write '{{}}' for all defaults)")
+    token = _STYLE_DIR.set(Path(filename).resolve().parent)  # texture files are relative to it
     try:
         style = _build(Style, doc.data, ())
     except _Invalid as e:
         line, col = doc.locate(e.path, key=e.at_key)
         raise StyleError(f"{filename}:{line}:{col}: {format_path(e.path)}: {e.msg}") from None
+    finally:
+        _STYLE_DIR.reset(token)
     if "name" not in doc.data:
         style = dataclasses.replace(style, name=Path(filename).stem)
     return style

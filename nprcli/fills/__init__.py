@@ -1,0 +1,142 @@
+"""Surface fills under the lines: toon shading, stippling, particle hatching, ray-traced
+(engraving) hatching and pencil sketching.
+
+Each fill a style lists is a pipeline stage of its own, timed as ``fill_<type>`` with its rays
+counted as ``rays_fill_<type>``; a style without fills runs none of them (nor the G-buffer).
+Every method module has ``render(fill, ctx) -> FillOutput``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..style import Fill, color_rgb
+
+METHODS = ("toon", "sketch", "stipple", "hatch", "engrave")
+_SEED_SALT = {name: i + 101 for i, name in enumerate(METHODS)}
+
+
+@dataclass
+class FillContext:
+    """What a fill method gets: the pipeline, the fill's index in the style, the seed, the
+    plotter flag."""
+
+    pipe: object
+    index: int
+    seed: int
+    plotter: bool
+
+    @property
+    def gbuffer(self):
+        return self.pipe.gbuffer
+
+    @property
+    def camera(self):
+        return self.pipe.camera
+
+    def rng(self, fill: Fill) -> np.random.Generator:
+        """A random stream of this fill alone (seed, position in the style, method)."""
+        return np.random.default_rng([int(self.seed), self.index, _SEED_SALT[fill.type]])
+
+
+def light_world(camera, light) -> np.ndarray:
+    """Unit world direction toward the light, given in camera space (x right, y up, z toward the
+    viewer); None = headlight."""
+    lx, ly, lz = (0.0, 0.0, 1.0) if light is None else light
+    v = lx * camera.right + ly * camera.true_up - lz * camera.forward
+    return v / np.linalg.norm(v)
+
+
+def n_dot_l(gb, camera, light) -> np.ndarray:
+    """(H, W) L·n per pixel (unclamped, 0 where empty)."""
+    return np.where(gb.mask, gb.normal @ light_world(camera, light), 0.0)
+
+
+def brightness(fill: Fill, gb, camera) -> np.ndarray:
+    """(H, W) grey level of a white matte surface in 0..1: a + (1 - a) max(L·n, 0)."""
+    a = fill.ambient_tone
+    return a + (1.0 - a) * np.clip(n_dot_l(gb, camera, fill.light), 0.0, 1.0)
+
+
+def darkness(fill: Fill, gb, camera) -> np.ndarray:
+    """(H, W) 1 - brightness, through the fill's tone curve."""
+    return np.clip(1.0 - brightness(fill, gb, camera), 0.0, 1.0) ** fill.gamma
+
+
+def object_ids(fill: Fill, mesh) -> np.ndarray | None:
+    """Object indices a fill is restricted to (None = all). Entries are object names, or decimal
+    indices for objects whose name does not match."""
+    if not fill.objects:
+        return None
+    names = list(mesh.object_names)
+    ids = set()
+    for entry in fill.objects:
+        if entry in names:
+            ids.update(i for i, n in enumerate(names) if n == entry)
+        elif entry.strip().isdigit() and int(entry) < len(names):
+            ids.add(int(entry))
+        else:
+            from ..errors import NprError
+            raise NprError(f"fill {fill.type}: no object '{entry}' (objects: {', '.join(names)})")
+    return np.array(sorted(ids), np.int64)
+
+
+def pixel_mask(fill: Fill, ctx: FillContext) -> np.ndarray:
+    """(H, W) bool: pixels of the objects this fill draws on."""
+    gb = ctx.gbuffer
+    ids = object_ids(fill, ctx.pipe.surface)
+    if ids is None:
+        return gb.mask
+    return gb.mask & np.isin(gb.obj, ids)
+
+
+def coverage(fill: Fill, ctx: FillContext) -> np.ndarray:
+    """(H, W) coverage of this fill's objects (the object id is the centre sub-sample's)."""
+    gb = ctx.gbuffer
+    if not fill.objects:
+        return gb.coverage
+    return np.where(pixel_mask(fill, ctx), gb.coverage, 0.0)
+
+
+def rgb(c) -> np.ndarray:
+    return np.array(color_rgb(c), np.float64)
+
+
+def over(dst: np.ndarray | None, src: np.ndarray | None) -> np.ndarray | None:
+    """Straight-alpha 'src over dst' of (H, W, 4) float images."""
+    if src is None:
+        return dst
+    if dst is None:
+        return src
+    sa, da = src[..., 3:4], dst[..., 3:4]
+    a = sa + da * (1 - sa)
+    c = np.where(a > 0, (src[..., :3] * sa + dst[..., :3] * da * (1 - sa)) / np.maximum(a, 1e-12), 0.0)
+    return np.concatenate([c, a], axis=-1)
+
+
+def run_fills(style, pipe, seed: int, plotter: bool):
+    """Run the style's fills in order; later fills draw over earlier ones."""
+    from ..render import FillOutput
+    import importlib
+    out = FillOutput()
+    stats = pipe.stats
+    pipe.gbuffer   # every fill reads it (a stage of its own, with its own ray count)
+    caster = pipe.ray_caster
+    for i, fill in enumerate(style.fills):
+        ctx = FillContext(pipe, i, seed, plotter)
+        before = caster.rays_cast
+        with stats.stage(f"fill_{fill.type}"):
+            part = importlib.import_module(f"{__name__}.{fill.type}").render(fill, ctx)
+        rays = caster.rays_cast - before
+        stats.count(f"rays_fill_{fill.type}", rays)
+        stats.count("rays", rays)
+        out.raster = over(out.raster, part.raster)
+        out.svg += part.svg
+        out.layers += part.layers
+    # line layers are numbered 1, 2, ...: fill layers take 0, 100, 101, ... so SVG ids stay unique
+    for k, layer in enumerate(out.layers):
+        layer.index = 0 if k == 0 else 99 + k
+        layer.name = f"fill {layer.name}"
+    return out

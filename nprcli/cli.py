@@ -89,9 +89,14 @@ def main():
 @click.option("--hidden", is_flag=True, help="Also draw hidden lines (grey, dashed, own layer).")
 @click.option("--tolerance", type=click.FloatRange(min=0), default=None,
               help="Adaptive refinement near contours: max image-space error in px (default 0.25; 0 = off).")
+@click.option("--frames", type=click.IntRange(1, 100000), default=None,
+              help="Render N frames (a turntable with --orbit); outputs get -0000, -0001... or a {frame} field.")
+@click.option("--orbit", is_flag=True, help="With --frames: orbit the camera 360 degrees about the model.")
+@click.option("--camera-path", type=click.Path(), default=None,
+              help="JSON list of cameras {eye, target, up?, fov?}: one frame each.")
 @click.option("--stats", "stats_dest", default=None, help="Write stage times and counts as JSON to PATH, or - for stdout.")
 def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, size, margin,
-           lines, hidden, tolerance, stats_dest):
+           lines, hidden, tolerance, frames, orbit, camera_path, stats_dest):
     """Render MODEL (OBJ, OFF, PLY, STL, GLB, GLTF) to a line drawing.
 
     Line types: contour (smooth contours interpolated inside triangles), silhouette (mesh edges
@@ -108,7 +113,9 @@ def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, 
     cam = CameraSpec(view=view, eye=eye, target=target, up=up, fov=fov, ortho=ortho, margin=margin)
     if target is not None and eye is None and view is None:
         cam.view = None
-    req = RenderRequest(model, outs, st, cam, size, lines, hidden, seed, tolerance)
+    if frames and not orbit and not camera_path and frames > 1:
+        raise NprError("--frames: say how the camera moves (--orbit or --camera-path)")
+    req = RenderRequest(model, outs, st, cam, size, lines, hidden, seed, tolerance, frames, camera_path)
     stats = run(req)
     if stats_dest:
         write_stats(stats_dest, stats)

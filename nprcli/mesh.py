@@ -75,6 +75,7 @@ class Mesh:
     face_object: np.ndarray
     object_names: list[str]
     report: CleanReport = field(default_factory=CleanReport)
+    cache: dict = field(default_factory=dict, repr=False)  # view-independent stage results
 
     @classmethod
     def from_objects(cls, objects: list[RawObject]) -> "Mesh":

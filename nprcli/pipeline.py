@@ -73,7 +73,10 @@ class Pipeline:
     # --- object space -------------------------------------------------------------------
     @stage
     def corner_normals(self) -> np.ndarray:
-        return self.mesh.corner_normals(self.crease_edges)
+        key = ("corner_normals", self.features.crease_angle)
+        if key not in self.mesh.cache:  # view-independent: shared by every frame of a sequence
+            self.mesh.cache[key] = self.mesh.corner_normals(self.crease_edges)
+        return self.mesh.cache[key]
 
     @stage
     def refined(self):
@@ -107,6 +110,12 @@ class Pipeline:
         """Sharp edges that are real creases: sharper than their neighbours (not scan noise)
         and in chains at least CREASE_MIN_LENGTH of the diagonal long, of CREASE_MIN_EDGES edges
         or all sharper than CREASE_SHARP."""
+        key = ("crease_edges", self.features.crease_angle)
+        if key not in self.mesh.cache:  # view-independent: shared by every frame of a sequence
+            self.mesh.cache[key] = self._real_creases()
+        return self.mesh.cache[key]
+
+    def _real_creases(self) -> np.ndarray:
         ids = self.mesh.crease_edges(self.features.crease_angle, CREASE_CONTRAST)
         if len(ids) == 0:
             return ids
@@ -231,7 +240,7 @@ class Pipeline:
 
     @stage
     def ray_caster(self):
-        if self.caster is None:
+        if self.caster is None or self.caster.mesh is not self.surface:
             from .raycast import RayCaster
             self.caster = RayCaster(self.surface)
         return self.caster

@@ -131,7 +131,7 @@ def refine_near_contours(mesh: Mesh, corner_normals: np.ndarray, crease_edges: n
         cur_creases = np.flatnonzero(np.isin(keys, crease_keys))
     if levels:
         cn = _geometric_normals_at(cur, cn, smooth_new)
-    return Refined(cur, cn, cur_creases, levels, split)
+    return Refined(cur, cn, cur_creases, levels, split)  # levels == 0: the very same mesh
 
 
 def _geometric_normals_at(mesh: Mesh, cn: np.ndarray, vertex_mask: np.ndarray) -> np.ndarray:

@@ -49,6 +49,8 @@ class RenderRequest:
     hidden: bool = False
     seed: int | None = None
     tolerance: float | None = None             # px; None = the style's
+    frames: int | None = None                  # turntable frames (orbit)
+    camera_path: str | None = None             # JSON camera path file (one frame per camera)
 
 
 @dataclass
@@ -107,8 +109,51 @@ def make_camera(spec: CameraSpec, mesh: Mesh, width: int, height: int, margin: f
                         up=spec.up, target=spec.target)
 
 
+def frame_path(path: str, frame: int) -> str:
+    """``out.svg`` -> ``out-0007.svg``; a path with ``{frame}`` (format spec allowed) is formatted."""
+    if "{frame" in path:
+        return path.format(frame=frame)
+    p = Path(path)
+    return str(p.with_name(f"{p.stem}-{frame:04d}{p.suffix}"))
+
+
+def frame_cameras(req: RenderRequest, mesh: Mesh, width: int, height: int, margin: float) -> list[Camera]:
+    """One camera, or ``req.frames`` of them: a turntable orbit (the azimuth steps 360/N from
+    the --view azimuth, distance fitted once for the whole turn) or a camera path file."""
+    if req.camera_path:
+        return load_camera_path(req.camera_path, width, height, req.camera)
+    if not req.frames:
+        return [make_camera(req.camera, mesh, width, height, margin)]
+    az0, el = req.camera.view if req.camera.view is not None else (35.0, 20.0)
+    cams = [orbit_camera(mesh.vertices, width, height, (az0 + 360.0 * k / req.frames, el), req.camera.fov,
+                         req.camera.ortho, margin, up=req.camera.up, target=req.camera.target)
+            for k in range(req.frames)]
+    if not req.camera.ortho:  # one distance for the whole turn, so the model does not breathe
+        dist = max(float(np.linalg.norm(c.eye - c.target)) for c in cams)
+        cams = [Camera(c.target + (c.eye - c.target) / np.linalg.norm(c.eye - c.target) * dist, c.target,
+                       c.up, width, height, c.fov_deg, False) for c in cams]
+    return cams
+
+
+def load_camera_path(path: str, width: int, height: int, spec: CameraSpec) -> list[Camera]:
+    """A JSON list of {"eye": [x,y,z], "target": [x,y,z], "up": [x,y,z]?, "fov": deg?}."""
+    try:
+        items = json.loads(Path(path).read_text())
+        cams = [Camera(np.array(it["eye"], float), np.array(it["target"], float),
+                       np.array(it.get("up", spec.up), float), width, height, float(it.get("fov", spec.fov)),
+                       spec.ortho) for it in items]
+    except FileNotFoundError:
+        raise NprError(f"{path}: no such camera path file") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise NprError(f"{path}: bad camera path ({type(exc).__name__}: {exc})") from None
+    if not cams:
+        raise NprError(f"{path}: the camera path has no cameras")
+    return cams
+
+
 def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = None) -> dict:
-    """Run one render and write every requested output atomically. Returns the stats dict."""
+    """Run one render (or a frame sequence) and write every requested output atomically.
+    Returns the stats dict (summed over frames)."""
     stats = stats or Stats()
     style = effective_style(req)
     for ls in style.line_sets:
@@ -123,15 +168,31 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
     width, height = req.size or style.page.size or (1024, 1024)
     margin = req.camera.margin if req.camera.margin is not None else style.page.margin
     try:
-        camera = make_camera(req.camera, mesh, int(width), int(height), margin)
+        cameras = frame_cameras(req, mesh, int(width), int(height), margin)
     except ValueError as exc:
         raise NprError(f"{req.model}: bad camera ({exc})") from None
+    sequence = len(cameras) > 1 or bool(req.frames) or bool(req.camera_path)
+    caster = None
+    for k, camera in enumerate(cameras):
+        outputs = [(frame_path(p, k), f) for p, f in req.outputs] if sequence else req.outputs
+        pipe = render_view(req, style, mesh, camera, stats, caster, outputs, int(width), int(height))
+        # the BVH and the view-independent topology carry over to the next frame
+        if pipe.caster is not None and pipe.caster.mesh is mesh:
+            caster = pipe.caster
+    if sequence:
+        stats.count("frames", len(cameras))
+    return stats.as_dict()
+
+
+def render_view(req: RenderRequest, style: Style, mesh: Mesh, camera: Camera, stats: Stats, caster,
+                outputs, width: int, height: int) -> Pipeline:
+    """One view of a loaded mesh: pipeline, styling, fills, outputs."""
     types = tuple(sorted({t for ls in style.line_sets for t in ls.select.types}, key=LINE_TYPES.index))
     need = needed_data(style)
-    hidden = "hidden" in need or any(fmt == "json" for _, fmt in req.outputs)  # JSON lists every stroke
+    hidden = "hidden" in need or any(fmt == "json" for _, fmt in outputs)  # JSON lists every stroke
     tol = req.tolerance if req.tolerance is not None else style.features.tolerance
     pipe = Pipeline(mesh, camera, Features(types, style.features.crease_angle, style.features.silhouette,
-                                           hidden, tol or None), stats)
+                                           hidden, tol or None), stats, caster)
     strokes = pipe.strokes
     seed = req.seed if req.seed is not None else (style.seed or 0)
     plotter = style.plotter.enabled
@@ -144,11 +205,11 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
     pen_px = style.plotter.pen_width / 25.4 * style.page.dpi if plotter else None
     meta = {"generator": f"npr {__version__}", "model": Path(req.model).name, "style": style.name,
             "style_hash": style_hash(style), "seed": seed}
-    for path, fmt in req.outputs:
+    for path, fmt in outputs:
         with stats.stage(f"write_{fmt}"):
-            data = _encode(fmt, layers, strokes, style, camera, int(width), int(height), meta, pen_px, fills)
+            data = _encode(fmt, layers, strokes, style, camera, width, height, meta, pen_px, fills)
             write_atomic(path, data)
-    return stats.as_dict()
+    return pipe
 
 
 def _encode(fmt, layers, strokes, style, camera, width, height, meta, pen_px, fills=None) -> bytes:

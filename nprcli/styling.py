@@ -186,12 +186,25 @@ def shade_stroke(ls: LineSet, s: Stroke, camera: Camera, depth_range, rng, stats
                 w = width * np.clip(1.0 + jit.thickness * value_noise(s_len, jit.wavelength, rng), 0.0, None)
             if jit.amplitude > 0:
                 p = _displace(xy, s_len, jit, rng)
+                if copies > 1 and not s.closed:  # overdrawn copies over- and undershoot the ends
+                    p = _overshoot(p, 2.0 * jit.amplitude, rng)
         pieces = [(p, w, color)]
         if ls.dash is not None:
             pieces = dash_pieces(p, w, color, ls.dash.dash, ls.dash.gap)
         for pp, ww, cc in pieces:
             marks += _split_by_color(pp, ww, cc, ls, s, closed=s.closed and ls.dash is None and len(pieces) == 1)
     return marks
+
+
+def _overshoot(xy: np.ndarray, reach: float, rng) -> np.ndarray:
+    """Move the two end points along the stroke by up to ``reach`` px (out or in)."""
+    out = xy.copy()
+    for end, nxt in ((0, 1), (-1, -2)):
+        t = xy[end] - xy[nxt]
+        n = float(np.hypot(*t))
+        if n > 0:
+            out[end] = xy[end] + t / n * rng.uniform(-0.5, 1.0) * reach
+    return out
 
 
 def _displace(xy, s_len, jit, rng) -> np.ndarray:

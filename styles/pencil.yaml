@@ -5,15 +5,15 @@ name: pencil
 description: Tapered dark-grey strokes, shaded by lighting, lightly jittered.
 line_sets:
   - name: pencil
-    color: "#3a3a3a"
-    thickness: 1.6
+    color: "#262626"
+    thickness: 1.8
     pressure:
       shape: taper
       min: 0.25
     lighting:
       direction: [-1.0, 1.0, 1.0]
       mode: brightness
-      lit: 0.6
+      lit: 0.45
       unlit: 0.0
     jitter:
       thickness: 0.15

@@ -9,6 +9,6 @@ line_sets:
     alpha: 0.8
     jitter:
       thickness: 0.3
-      amplitude: 1.5
-      wavelength: 25
+      amplitude: 2.2
+      wavelength: 45
       overdraw: 3

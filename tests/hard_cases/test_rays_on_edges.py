@@ -121,6 +121,6 @@ def test_boundary_behind_box_edge_qi_2(types, ortho):
     behind = np.array(behind)
     assert 0.2 < behind.mean() < 0.8  # premise: part of the edge is behind the box
     qi = samples[:, 1].astype(int)
-    margin = np.ones(len(qi), bool)  # ignore samples within 0.01 of the analytic transition
-    assert set(qi[behind & margin].tolist()) == {2}, sorted(set(qi[behind].tolist()))
-    assert set(qi[~behind & margin].tolist()) == {0}, sorted(set(qi[~behind].tolist()))
+    # the transitions are exact split points (T-junctions with the box outline): no tolerance
+    assert set(qi[behind].tolist()) == {2}, f"QI behind the box edge: {sorted(set(qi[behind].tolist()))}"
+    assert set(qi[~behind].tolist()) == {0}, sorted(set(qi[~behind].tolist()))

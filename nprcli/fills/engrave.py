@@ -1,0 +1,131 @@
+"""Ray-traced hatching after Leister ("Computer generated copper plates", 1994): engraving
+lines are the sections of the visible surface with families of parallel planes.
+
+For the primary-ray hit x of a pixel (the G-buffer's point) and plane family i with unit normal
+e_i, offset e_i4 and period a_i: f_i = e_i·x + e_i4 and
+
+    b_i = (f_i mod a_i) / a_i          for f_i > 0
+    b_i = (a_i - |f_i| mod a_i) / a_i  otherwise,
+
+a sawtooth in [0, 1) that is 0 on every plane of the family. The distance to the nearest
+plane, d_i = 2 min(b_i, 1 - b_i) in [0, 1], is combined over the families by product (lines of
+every family: crossing hatches) or max (ink only where every family inks: dots at crossings),
+then thresholded (the post-process): ink where the combined value is below
+tau = strength · darkness. The darkness weighting (1 - brightness) makes lines thin to nothing in
+lit areas and swell in shadow, as on a copper plate. PNG: per pixel, the threshold anti-aliased
+over one pixel with the image-space gradient.
+
+SVG: the plane sections themselves, traced as polylines on the visible surface by marching
+squares on sin(pi f_i / a_i) over the G-buffer points (zero on every plane; cells across depth or
+object jumps are skipped), drawn as variable-width strokes whose width is the PNG line's width
+there (tau times the on-screen plane spacing); runs thinner than 0.25 px are dropped. The SVG
+draws every family's lines, i.e. the product combination.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..render import FillOutput
+from ..styling import Mark, simplify
+from ..svg_out import mark_element
+from . import brightness, pixel_mask, rgb
+from .trace import chain, iso_segments
+
+MIN_WIDTH_PX = 0.25
+
+
+def leister_b(f: np.ndarray, a: float) -> np.ndarray:
+    """Leister's b_i: (f mod a)/a for f > 0, else (a - |f| mod a)/a; in [0, 1]."""
+    pos = np.fmod(np.abs(f), a) / a
+    return np.where(f > 0, pos, (a - np.fmod(np.abs(f), a)) / a) % 1.0
+
+
+def families(fill, mesh):
+    """[(unit normal (3,), offset, period)] in world units."""
+    diag = mesh.diagonal
+    out = []
+    for ex, ey, ez, e4, a in fill.planes:
+        e = np.array([ex, ey, ez], np.float64)
+        out.append((e / np.linalg.norm(e), e4 * diag, a * diag))
+    return out
+
+
+def fields(fill, ctx):
+    """(tau (H, W), [(f_i (H, W), a_i)], mask)."""
+    gb = ctx.gbuffer
+    mask = pixel_mask(fill, ctx)
+    dark = np.clip(1.0 - brightness(fill, gb, ctx.camera), 0.0, 1.0) ** fill.gamma
+    tau = np.where(mask, fill.strength * dark, 0.0)
+    point = np.where(gb.mask[..., None], gb.point, 0.0)
+    fams = [(point @ e + e4, a) for e, e4, a in families(fill, ctx.pipe.surface)]
+    return tau, fams, mask
+
+
+def ink(fill, ctx) -> np.ndarray:
+    """(H, W) ink coverage in 0..1."""
+    tau, fams, mask = fields(fill, ctx)
+    ds = [2.0 * np.minimum(b, 1.0 - b) for b in (leister_b(f, a) for f, a in fams)]
+    v = np.prod(ds, axis=0) if fill.combine == "product" else np.max(ds, axis=0)
+    gy, gx = np.gradient(v)
+    g = np.clip(np.hypot(gx, gy), 1e-4, 0.5)
+    out = np.clip((tau - v) / g + 0.5, 0.0, 1.0)
+    return np.where(mask & (tau > 0), out, 0.0)
+
+
+def section_lines(fill, ctx) -> list[Mark]:
+    """Plane sections on the visible surface as variable-width marks."""
+    gb = ctx.gbuffer
+    tau, fams, mask = fields(fill, ctx)
+    color = tuple(float(c) for c in rgb(fill.color))
+    h, w = mask.shape
+    obj = gb.obj
+    depth = np.where(gb.mask, gb.depth, 0.0)
+    cell_ok = mask[:-1, :-1] & mask[:-1, 1:] & mask[1:, 1:] & mask[1:, :-1]
+    cell_ok &= (obj[:-1, :-1] == obj[1:, 1:]) & (obj[:-1, 1:] == obj[1:, :-1]) & (obj[:-1, :-1] == obj[:-1, 1:])
+    dc = np.stack([depth[:-1, :-1], depth[:-1, 1:], depth[1:, 1:], depth[1:, :-1]])
+    px = ctx.camera.pixel_scale
+    if ctx.camera.ortho:
+        tol = 3.0 / px
+    else:
+        tol = 3.0 * np.maximum(depth[:-1, :-1], 1e-12) / px
+    marks = []
+    for f, a in fams:
+        u = f / a
+        uc = np.stack([u[:-1, :-1], u[:-1, 1:], u[1:, 1:], u[1:, :-1]])
+        ok = cell_ok & (np.ptp(uc, axis=0) < 0.45) & (np.ptp(dc, axis=0) < tol + 4 * np.ptp(uc, axis=0) * a)
+        gy, gx = np.gradient(u)
+        g = np.hypot(gx, gy)                               # planes per px
+        spacing_px = 1.0 / np.maximum(g, 1e-9)
+        width = np.where(mask, tau * np.minimum(spacing_px, 50.0), 0.0)
+        for pts, _closed in chain(*iso_segments(np.sin(np.pi * u), ok)):
+            if len(pts) < 2:
+                continue
+            ix = np.clip(pts[:, 0].astype(np.int64), 0, w - 1)
+            iy = np.clip(pts[:, 1].astype(np.int64), 0, h - 1)
+            wd = width[iy, ix]
+            on = wd >= MIN_WIDTH_PX
+            edges = np.diff(np.concatenate([[0], on.astype(np.int8), [0]]))
+            for s, e in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+                if e - s < 2:
+                    continue
+                seg, sw = pts[s:e], wd[s:e]
+                keep = simplify(seg, 0.2)
+                marks.append(Mark(seg[keep], sw[keep], color, 1.0, False, "round", "engrave", 0))
+    return marks
+
+
+def render(fill, ctx) -> FillOutput:
+    cov = ink(fill, ctx)
+    h, w = cov.shape
+    raster = np.zeros((h, w, 4))
+    raster[..., :3] = rgb(fill.color)
+    raster[..., 3] = cov
+    marks = section_lines(fill, ctx)
+    ctx.pipe.stats.count("engrave_lines", len(marks))
+    pen = None
+    if ctx.plotter:
+        style_pen = 0.35 / 25.4 * 96.0
+        pen = style_pen
+    svg = [el for k, m in enumerate(marks) if (el := mark_element(m, f"fill{ctx.index}e{k}", pen))]
+    return FillOutput(raster=raster, svg=svg)

@@ -105,6 +105,49 @@ def ray_throughput() -> None:
     print()
 
 
+SCALE_SCRIPT = r"""
+import json, resource, sys, time
+import numpy as np
+t0 = time.perf_counter()
+from nprcli.camera import orbit_camera
+from nprcli.mesh import Mesh
+from nprcli.mesh_io import RawObject, load_objects
+from nprcli.pipeline import Features, Pipeline
+from nprcli.stats import Stats
+from nprcli.render import RenderRequest, render
+name, copies, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+stats = Stats()
+with stats.stage("load"):
+    base = load_objects(name)[0]
+    ext = base.vertices.max(0) - base.vertices.min(0)
+    side = int(round(copies ** 0.5))
+    objs = [RawObject(f"c{i}", base.vertices + np.array([(i % side) * ext[0] * 1.1, 0, (i // side) * ext[2] * 1.3]),
+                      base.faces) for i in range(copies)]
+    mesh = Mesh.from_objects(objs)
+render(RenderRequest(name, [(out, "svg")]), stats, mesh)
+d = stats.as_dict()
+d["process_seconds"] = time.perf_counter() - t0
+d["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+print(json.dumps(d))
+"""
+
+
+def scale() -> None:
+    print("## Scale: whole render to SVG (1024x1024, default style), in one process")
+    print(f"{'scene':26s} {'faces':>9s} {'seconds':>8s} {'peak MB':>8s}  top stages")
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, copies in (("stanford-bunny.obj", 1), ("nefertiti.obj", 1), ("stanford-bunny.obj", 36)):
+            r = subprocess.run([sys.executable, "-c", SCALE_SCRIPT, str(MODELS / name), str(copies), f"{tmp}/o.svg"],
+                               capture_output=True, text=True, check=True)
+            d = json.loads(r.stdout.strip().splitlines()[-1])
+            top = sorted(d["stages"].items(), key=lambda kv: -kv[1])[:5]
+            label = name if copies == 1 else f"{copies} x {name}"
+            print(f"{label:26s} {d['counts']['faces']:9d} {d['process_seconds']:8.2f} {d['peak_mb']:8.0f}  "
+                  + ", ".join(f"{k} {v:.2f}" for k, v in top))
+    print("(targets for 36 bunnies = 2.5M faces: < 2.5 s, < 2 GB; Line Art ~2.7 s, Freestyle ~14 s)")
+    print()
+
+
 def accuracy() -> None:
     print("## Accuracy against time (npr bench accuracy --quick): bench/out/accuracy.csv, accuracy.png")
     out = ROOT / "bench" / "out"
@@ -114,13 +157,15 @@ def accuracy() -> None:
 
 
 def main() -> None:
-    which = sys.argv[1:] or ["e2e", "sweep", "rays", "accuracy"]
+    which = sys.argv[1:] or ["e2e", "sweep", "rays", "scale", "accuracy"]
     if "e2e" in which:
         end_to_end()
     if "sweep" in which:
         sweep_vs_brute()
     if "rays" in which:
         ray_throughput()
+    if "scale" in which:
+        scale()
     if "accuracy" in which:
         accuracy()
 

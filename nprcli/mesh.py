@@ -13,7 +13,7 @@ import numpy as np
 
 from .mesh_io import RawObject
 
-WELD_RELATIVE = 1e-9  # weld grid, relative to the object's bounding-box diagonal
+WELD_RELATIVE = 2.0 ** -20  # weld grid, relative to the object's bounding-box diagonal (~1e-6)
 
 
 def _weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
@@ -41,6 +41,15 @@ def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     via lexsort (several times faster). Returns (first index of each group, group of each row)."""
     if len(a) == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    lo = a.min(axis=0)
+    span = a.max(axis=0) - lo + 1
+    bits = [int(x).bit_length() for x in span]
+    if sum(bits) <= 62:  # pack each row into one int64 and sort that (several times faster)
+        packed = np.zeros(len(a), np.int64)
+        for k in range(a.shape[1]):
+            packed = (packed << bits[k]) | (a[:, k] - lo[k])
+        _, first, inverse = np.unique(packed, return_index=True, return_inverse=True)
+        return first, inverse.reshape(-1)
     order = np.lexsort(a.T[::-1])
     s = a[order]
     new = np.concatenate([[True], np.any(s[1:] != s[:-1], axis=1)])
@@ -84,7 +93,7 @@ class Mesh:
         offset = 0
         for i, o in enumerate(objects):
             f = o.faces
-            used = np.unique(f)
+            used = np.flatnonzero(np.bincount(f.reshape(-1), minlength=len(o.vertices)))
             report.unreferenced_dropped += len(o.vertices) - len(used)
             remap = np.full(len(o.vertices), -1, np.int64)
             remap[used] = np.arange(len(used))

@@ -42,7 +42,15 @@ def render_png(layers: list[Layer], width: int, height: int, background: str | N
         cover = Image.new("L", (width * s, height * s), 0)
         dc, dm = ImageDraw.Draw(colour), ImageDraw.Draw(cover)
         drew = False
+        textured = [] if layer.plotter else [m for m in layer.marks if getattr(m, "texture", None) is not None]
+        if textured:  # strip meshes with the texture sampled per supersample (nprcli.strips)
+            from .strips import render_textured
+            c, a = render_textured(textured, width, height, s)
+            base[..., :3] = base[..., :3] * (1 - a[..., None]) + c
+            base[..., 3] = base[..., 3] * (1 - a) + 255.0 * a
         for m in layer.marks:
+            if textured and getattr(m, "texture", None) is not None:
+                continue
             polys = _polys(m, plotter_pen_px if layer.plotter else None)
             a = float(m.alpha)
             fill = tuple(int(round(255 * c * a)) for c in m.color)

@@ -29,6 +29,8 @@ class Mark:
     cap: str
     kind: str
     qi: int
+    texture: object = None  # a style.StrokeTexture: PNG maps it on the strip, SVG a width profile
+    join: str = "round"
 
 
 @dataclass
@@ -174,6 +176,11 @@ def shade_stroke(ls: LineSet, s: Stroke, camera: Camera, depth_range, rng, stats
     if len(xy) < 2 or s_len[-1] < ls.min_length:
         return []
     width, color = point_attributes(ls, s, idx, xy, camera, depth_range, stats)
+    if ls.stroke_shape is not None:  # stylized edges by turning angle: curves replace edges
+        from .turning import apply_turning, stroke_rng
+        xy, width, color = apply_turning(xy, width, color, ls.stroke_shape,
+                                         stroke_rng(ls.stroke_shape, xy, rng), s.closed)
+        s_len = arc_length(xy)
     copies = 1
     jit = ls.jitter
     if rng is not None and jit is not None:
@@ -193,6 +200,9 @@ def shade_stroke(ls: LineSet, s: Stroke, camera: Camera, depth_range, rng, stats
             pieces = dash_pieces(p, w, color, ls.dash.dash, ls.dash.gap)
         for pp, ww, cc in pieces:
             marks += _split_by_color(pp, ww, cc, ls, s, closed=s.closed and ls.dash is None and len(pieces) == 1)
+    if ls.texture is not None:
+        for m in marks:
+            m.texture, m.join = ls.texture, ls.join
     return marks
 
 

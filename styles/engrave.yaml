@@ -7,11 +7,11 @@ fills:
   - type: engrave
     light: [-0.6, 0.6, 1.0]
     planes:
-      - [1.0, 0.3, 0.2, 0.0, 0.011]
-      - [-0.3, 1.0, 0.4, 0.0, 0.016]
+      - [1.0, 0.3, 0.2, 0.0, 0.018]
+      - [-0.3, 1.0, 0.4, 0.0, 0.026]
     combine: product
-    strength: 0.8
-    gamma: 1.2
+    strength: 0.6
+    gamma: 1.4
     color: "#1a1a1a"
 line_sets:
   - name: outline

@@ -5,10 +5,10 @@ description: Random-dither stippling (black dots, denser where darker) with outl
 fills:
   - type: stipple
     light: [-0.6, 0.6, 1.0]
-    spacing: 3.0
-    thickness: 1.3
-    gamma: 0.9
+    spacing: 2.2
+    thickness: 1.6
+    gamma: 1.0
 line_sets:
   - name: outline
     color: black
-    thickness: 1.5
+    thickness: 1.6

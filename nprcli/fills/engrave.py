@@ -8,18 +8,17 @@ e_i, offset e_i4 and period a_i: f_i = e_i·x + e_i4 and
     b_i = (a_i - |f_i| mod a_i) / a_i  otherwise,
 
 a sawtooth in [0, 1) that is 0 on every plane of the family. The distance to the nearest
-plane, d_i = 2 min(b_i, 1 - b_i) in [0, 1], is combined over the families by product (lines of
-every family: crossing hatches) or max (ink only where every family inks: dots at crossings),
-then thresholded (the post-process): ink where the combined value is below
-tau = strength · darkness. The darkness weighting (1 - brightness) makes lines thin to nothing in
+plane, d_i = 2 min(b_i, 1 - b_i) in [0, 1], is thresholded (the post-process): family i inks
+where d_i < tau = strength · darkness (a line of width tau · a_i centred on each plane, at most
+3 x ``thickness`` px on screen). Families combine by product (paper white left = the product of
+(1 - ink_i)) or max (ink = the largest ink_i); both give crossing hatches. The darkness weighting (1 - brightness) makes lines thin to nothing in
 lit areas and swell in shadow, as on a copper plate. PNG: per pixel, the threshold anti-aliased
 over one pixel with the image-space gradient.
 
 SVG: the plane sections themselves, traced as polylines on the visible surface by marching
 squares on sin(pi f_i / a_i) over the G-buffer points (zero on every plane; cells across depth or
 object jumps are skipped), drawn as variable-width strokes whose width is the PNG line's width
-there (tau times the on-screen plane spacing); runs thinner than 0.25 px are dropped. The SVG
-draws every family's lines, i.e. the product combination.
+there (tau times the on-screen plane spacing, capped); runs thinner than 0.25 px are dropped.
 """
 
 from __future__ import annotations
@@ -33,6 +32,7 @@ from . import brightness, pixel_mask, rgb
 from .trace import chain, iso_segments
 
 MIN_WIDTH_PX = 0.25
+MAX_WIDTH = 3.0     # x thickness: widest line on screen, px
 
 
 def leister_b(f: np.ndarray, a: float) -> np.ndarray:
@@ -65,12 +65,17 @@ def fields(fill, ctx):
 def ink(fill, ctx) -> np.ndarray:
     """(H, W) ink coverage in 0..1."""
     tau, fams, mask = fields(fill, ctx)
-    ds = [2.0 * np.minimum(b, 1.0 - b) for b in (leister_b(f, a) for f, a in fams)]
-    v = np.prod(ds, axis=0) if fill.combine == "product" else np.max(ds, axis=0)
-    gy, gx = np.gradient(v)
-    g = np.clip(np.hypot(gx, gy), 1e-4, 0.5)
-    out = np.clip((tau - v) / g + 0.5, 0.0, 1.0)
-    return np.where(mask & (tau > 0), out, 0.0)
+    inks = []
+    for f, a in fams:
+        b = leister_b(f, a)
+        d = 2.0 * np.minimum(b, 1.0 - b)
+        gy, gx = np.gradient(f / a)
+        g = np.clip(2.0 * np.hypot(gx, gy), 1e-4, 0.5)            # d per px
+        t = np.minimum(tau, fill.thickness * MAX_WIDTH * g)        # width cap on screen
+        inks.append(np.where(mask & (t > 0), np.clip((t - d) / g + 0.5, 0.0, 1.0), 0.0))
+    if fill.combine == "product":
+        return 1.0 - np.prod([1.0 - k for k in inks], axis=0)
+    return np.max(inks, axis=0)
 
 
 def section_lines(fill, ctx) -> list[Mark]:
@@ -97,7 +102,7 @@ def section_lines(fill, ctx) -> list[Mark]:
         gy, gx = np.gradient(u)
         g = np.hypot(gx, gy)                               # planes per px
         spacing_px = 1.0 / np.maximum(g, 1e-9)
-        width = np.where(mask, tau * np.minimum(spacing_px, 50.0), 0.0)
+        width = np.where(mask, np.minimum(tau * spacing_px, fill.thickness * MAX_WIDTH), 0.0)
         for pts, _closed in chain(*iso_segments(np.sin(np.pi * u), ok)):
             if len(pts) < 2:
                 continue

@@ -30,13 +30,14 @@ import numpy as np
 
 from .features import TYPE_CODE
 from .visibility import (_qi_on_pieces, hide_coincident, piece_start_points, point_on_piece,
-                         refine_transitions)
+                         refine_transitions, self_radius)
 
 OCCLUDER_CODES = (TYPE_CODE["contour"], TYPE_CODE["silhouette"], TYPE_CODE["boundary"])
 ZBUFFER_TOL = 2e-3        # depth tolerance, fraction of the scene diagonal
 ZBUFFER_WINDOW = 1        # half-width of the window (1 = 3x3)
 APPEL_VERIFY = 16         # a verification ray every this many segments along a chain
 DEPTH_EPS = 1e-5          # crossings with depths closer than this (x diagonal) are uncertain
+SELF_MARGIN = 1.5         # crossings nearer than this many self radii are left to a ray
 U_END = 1e-7              # crossing this close to a piece end is at a polyline vertex
 
 
@@ -54,6 +55,7 @@ class FastQI:
     forced: int = 0
     events: int = 0
     elementary: object = None   # the refined segments when refine=True
+    detail: dict = None         # Appel: why rays were cast (first, unsure, cusp_runs, ...)
 
 
 def midpoints(pipe):
@@ -139,6 +141,13 @@ def crossing_events(pipe, tol: float | None = None):
     occ_kind = np.isin(pl.kind[chain[o]], OCCLUDER_CODES)
     in_front = occ_kind & (zo < zp - eps)
     uncertain = occ_kind & (np.abs(zo - zp) <= eps)
+    # the ray ignores the point's own sheet within self_radius (a grazing contour): an occluder
+    # that close, on the same object, may or may not count
+    rp = seg.verts[pl.piece_seg[p]]
+    radius = np.where(seg.kind[pl.piece_seg[p]] == TYPE_CODE["contour"], self_radius(pipe.surface, rp), 0.0)
+    fo = pipe.surface.face_object
+    same_obj = fo[seg.face[pl.piece_seg[p]]] == fo[seg.face[pl.piece_seg[o]]]
+    uncertain |= in_front & same_obj & (np.linalg.norm(xp - xo, axis=1) < SELF_MARGIN * radius)
 
     d = b[p] - a[p]
     od = b[o] - a[o]
@@ -151,7 +160,11 @@ def crossing_events(pipe, tol: float | None = None):
         k = np.flatnonzero(is_contour)
         nn = no[k] / np.maximum(np.linalg.norm(no[k], axis=1, keepdims=True), 1e-300)
         h = 1e-4 * pipe.mesh.diagonal
-        side[k] = -(cam.project(xo[k] + h * nn)[0] - cam.project(xo[k])[0])
+        outward = cam.project(xo[k] + h * nn)[0] - cam.project(xo[k])[0]
+        # the fold's sheets lie opposite the normal where the radial curvature is positive
+        # (a convex rim), along it where negative (the hidden side of a cusp)
+        kr = radial_curvature_sign(pipe, seg.face[rows[k]], xo[k])
+        side[k] = np.where((kr < 0)[:, None], outward, -outward)
     if (~is_contour).any():
         k = np.flatnonzero(~is_contour)
         mesh = pipe.surface
@@ -173,11 +186,31 @@ def crossing_events(pipe, tol: float | None = None):
     return dict(piece=p, chain=chain[p], u=u, delta=delta, uncertain=uncertain)
 
 
+def radial_curvature_sign(pipe, faces: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(N,) sign of the normal's turn along the view direction at contour points x in faces:
+    d n / d v · v with v the view ray direction, from the linear interpolation of the corner
+    normals across the face. +1 on a convex rim (sphere), -1 where the contour is locally
+    hidden by its own surface."""
+    mesh, cn = pipe.surface, pipe.surface_normals
+    tri = mesh.vertices[mesh.faces[faces]]
+    nrm = cn[faces]
+    cam = pipe.camera
+    v = np.broadcast_to(cam.forward, x.shape) if cam.ortho else x - cam.eye
+    v = v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-300)
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    # v in the face plane as a e1 + b e2 (least squares)
+    g11, g12, g22 = (e1 * e1).sum(1), (e1 * e2).sum(1), (e2 * e2).sum(1)
+    r1, r2 = (v * e1).sum(1), (v * e2).sum(1)
+    det = g11 * g22 - g12 * g12
+    det = np.where(np.abs(det) > 1e-300, det, 1e-300)
+    a = (r1 * g22 - r2 * g12) / det
+    b = (r2 * g11 - r1 * g12) / det
+    dn = a[:, None] * (nrm[:, 1] - nrm[:, 0]) + b[:, None] * (nrm[:, 2] - nrm[:, 0])
+    return np.sign((dn * v).sum(1))
+
+
 def _cross(a, b):
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-
-
-_dbg = {}
 
 
 def appel_qi(pipe, verify_every: int = APPEL_VERIFY, refine: bool = False) -> FastQI:
@@ -204,28 +237,59 @@ def appel_qi(pipe, verify_every: int = APPEL_VERIFY, refine: bool = False) -> Fa
     unsure = np.zeros(ne, bool)
     unsure[idx[ev["uncertain"][matched]]] = True
     first = np.concatenate([[True], el.chain[1:] != el.chain[:-1]])
-    forced = first | unsure | ~el.exact0 | ~explained
-    _dbg.update(first=int(first.sum()), unsure=int((unsure & ~first).sum()),
-                cusp=int((~el.exact0 & ~first).sum()), unexplained=int((~explained & el.exact0 & ~first).sum()))
+    # cusp candidates: runs of segments starting at non-exact breaks (every vertex around a
+    # front/back flip of the carrying faces). One ray for the run's last segment; only where
+    # that differs from the QI carried into the run do its inner segments get rays too.
+    cand = ~el.exact0 & ~first
+    nxt_cand = np.concatenate([cand[1:] & ~first[1:], [False]])
+    run_last = cand & ~nxt_cand
+    inner = cand & ~run_last
+    forced = first | unsure | (~explained & el.exact0) | run_last
     pos = np.arange(ne)
     last_forced = np.maximum.accumulate(np.where(forced, pos, 0))
     since = pos - last_forced
-    verify = (~forced) & (since % verify_every == 0) if verify_every else np.zeros(ne, bool)
+    verify = (~forced) & (~inner) & (since % verify_every == 0) if verify_every else np.zeros(ne, bool)
     ray = forced | verify
-    r_idx = np.flatnonzero(ray)
     before = caster.rays_cast
-    q_ray = _qi_on_pieces(proj, seg, el.mid_piece[r_idx], el.mid_t[r_idx], caster, cam).astype(np.int64)
-    rays = caster.rays_cast - before
     qr = np.zeros(ne, np.int64)
-    qr[r_idx] = q_ray
+
+    def cast(sel):
+        idx = np.flatnonzero(sel)
+        qr[idx] = _qi_on_pieces(proj, seg, el.mid_piece[idx], el.mid_t[idx], caster, cam)
+
+    cast(ray)
     csum = np.cumsum(delta)
-    last = np.maximum.accumulate(np.where(ray, pos, 0))
-    qi = qr[last] + csum - csum[last]
+
+    def propagate(anchor):
+        last = np.maximum.accumulate(np.where(anchor, pos, 0))
+        return qr[last] + csum - csum[last]
+
+    qi = propagate(ray)
+    # runs whose last ray disagrees with the QI carried in: ray every inner segment
+    k = np.flatnonzero(run_last)
+    start_k = k.copy()
+    while True:                                        # walk back over inner segments
+        prev_inner = (start_k > 0) & inner[np.maximum(start_k - 1, 0)]
+        if not prev_inner.any():
+            break
+        start_k = np.where(prev_inner, start_k - 1, start_k)
+    carried = propagate(ray)[np.maximum(start_k - 1, 0)]
+    changed = k[(qr[k] != carried) & (start_k > 0)]
+    fill = np.zeros(ne, bool)
+    for a, b in zip(start_k[np.isin(k, changed)], changed):
+        fill[a:b] = True
+    cast(fill)
+    ray |= fill
+    qi = propagate(ray)
+    rays = caster.rays_cast - before
     # verification: what propagation from the previous ray predicted there
     v = np.flatnonzero(verify)
     prev = np.maximum.accumulate(np.where(ray, pos, 0))[np.maximum(v - 1, 0)]
     predicted = qr[prev] + csum[v] - csum[prev]
     corrections = int(np.sum(predicted != qr[v]))
+    detail = dict(first=int(first.sum()), unsure=int((unsure & ~first).sum()), cusp_runs=int(run_last.sum()),
+                cusp_filled=int(fill.sum()), unexplained=int((~explained & el.exact0 & ~first).sum()),
+                verify=int(verify.sum()))
     qi = np.maximum(qi, 0).astype(np.int32)
     qi = hide_coincident(proj, el, qi, cam.ortho)
     out_el = el
@@ -233,8 +297,8 @@ def appel_qi(pipe, verify_every: int = APPEL_VERIFY, refine: bool = False) -> Fa
         b2 = caster.rays_cast
         out_el, _ = refine_transitions(proj, seg, el, qi, caster, cam)
         rays += caster.rays_cast - b2
-    return FastQI(qi, int(rays), 0, time.perf_counter() - t0, corrections, int(forced.sum()),
-                  int(len(ev["u"])), out_el)
+    return FastQI(qi, int(rays), 0, time.perf_counter() - t0, corrections, int(ray.sum() - verify.sum()),
+                  int(len(ev["u"])), out_el, detail)
 
 
 # --- comparison ---------------------------------------------------------------------------

@@ -13,7 +13,7 @@ import numpy as np
 
 from .mesh_io import RawObject
 
-WELD_RELATIVE = 2.0 ** -20  # weld grid, relative to the object's bounding-box diagonal (~1e-6)
+WELD_RELATIVE = 1e-9  # weld grid, relative to the bounding-box diagonal: seams and exact duplicates only
 
 
 def _weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:

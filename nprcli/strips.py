@@ -10,14 +10,15 @@
   outer one (at most 1/cos(split_angle/2) = 1.15 half-widths out), the inner one *clamped* so
   its retraction along either neighbouring segment is at most half that segment: consecutive
   quads then never fold over, however thick the line and however short the segments.  At a
-  sharper vertex the strip is *split*: each side ends flat and a round join (a disk) or a mitre
-  / bevel wedge fills the outside of the corner;
+  sharper vertex the strip is *split*: each side ends flat and a round join (a pie slice) or a
+  mitre / bevel wedge fills the gap on the outside of the corner;
 * caps: round (half disk), square (half-width extension) or butt (nothing) at open ends.
 
 Screen frame: pixels, y down.  The left normal of a direction (dx, dy) is (dy, -dx).
 
-Joins and caps are fans whose texture coordinates are an affine function of the position
-(continuing u past the vertex along the tangent, v across it).
+Joins are triangle fans from the vertex (v = 0.5) to the outer rim (v = the outer edge), with u
+running round the corner; caps are fans whose texture coordinates are an affine function of
+the position (u continuing past the end along the tangent, v across it).
 
 :func:`render_textured` rasterizes many strips at once: every quad or fan is filled into an
 integer *index buffer* (Pillow, in the supersampled frame) with its own id, then, for every
@@ -48,7 +49,8 @@ class StripMesh:
     of the stroke at the station of each vertex; tris (T, 3) vertex indices, all with the same
     orientation (non-negative ``cross(b - a, c - a)``: clockwise on a y-down screen);
     groups: list of ``(kind, indices)`` drawn as one polygon each: ``("quad", [l0, l1, r1, r0])``
-    (triangles (l0, l1, r1) and (l0, r1, r0)) or ``("fan", [c, p0, p1, ...])`` whose uv is affine.
+    (triangles (l0, l1, r1) and (l0, r1, r0)), ``("tri", [a, b, c])`` (joins) or
+    ``("fan", [c, p0, p1, ...])`` whose uv is affine (caps).
     """
 
     xy: np.ndarray
@@ -136,6 +138,21 @@ class _Builder:
         c, rim_idx = idx[0], idx[1:]
         self.tris.append(np.column_stack([np.full(len(rim_idx) - 1, c), rim_idx[:-1], rim_idx[1:]]))
 
+    def pie(self, center, u_c, du_px, v_edge, w, rim):
+        """Triangles from ``center`` (v = 0.5) to consecutive rim points (v = ``v_edge``, the
+        stroke's outer edge), u running along the rim: the texture turns round the corner.
+        Each triangle is its own group (the map is affine per triangle only)."""
+        rim = np.asarray(rim, np.float64)
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(rim, axis=0).T))])
+        u = u_c + (s - 0.5 * s[-1]) * du_px
+        pts = np.vstack([center, rim])
+        uv = np.column_stack([np.r_[u_c, u], np.r_[0.5, np.full(len(rim), v_edge)]])
+        idx = self.add(pts, uv, w)
+        tri = np.column_stack([np.full(len(rim) - 1, idx[0]), idx[1:-1], idx[2:]])
+        self.tris.append(tri)
+        for t in tri:
+            self.groups.append(("tri", t))
+
     def mesh(self) -> StripMesh:
         if self.n == 0:
             return StripMesh(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros((0, 3), np.int64))
@@ -163,7 +180,7 @@ def build_strip(xy, width, closed: bool = False, cap: str = "round", join: str =
     """The strip mesh of a polyline ``xy`` (N, 2) px with full widths ``width`` (N,) px.
 
     ``aspect``: texture length / width (e.g. 256 / 32); ``scale`` stretches it along.
-    ``join``: 'round' (disks at split vertices), 'miter' (mitre wedge up to MITER_LIMIT, else
+    ``join``: 'round' (pie slices at split vertices), 'miter' (mitre wedge up to MITER_LIMIT, else
     bevel) or 'bevel'.  ``tolerance``: chord error of arcs in px.
     """
     P, W = _clean(xy, width)
@@ -247,20 +264,22 @@ def build_strip(xy, width, closed: bool = False, cap: str = "round", join: str =
         tang = tin + tout
         if np.hypot(*tang) < 1e-6:
             tang = tin
-        if join == "round":
-            B.fan(P[i], tang, ucoef(i), r, 2 * r, _arc(P[i], r, 0.0, 2 * math.pi, tolerance))
+        # the gap on the outer side: left when turning clockwise on screen (th > 0), else right
+        s = 1.0 if th > 0 else -1.0
+        if abs(th) < 1e-9:
             continue
-        # outer side: left when turning anticlockwise (th < 0), right when clockwise
-        s = 1.0 if th < 0 else -1.0
-        a_pt, b_pt = P[i] + s * r * nin, P[i] + s * r * nout
-        rim = [a_pt]
-        half = abs(th) / 2
-        if join == "miter" and 1.0 / max(math.cos(half), 1e-9) <= MITER_LIMIT:
-            m = nin + nout
-            m /= max(np.hypot(*m), _EPS)
-            rim.append(P[i] + s * m * r / math.cos(half))
-        rim.append(b_pt)
-        B.fan(P[i], tang, ucoef(i), r, 2 * r, np.array(rim))
+        if join == "round":  # pie slice between the two flat piece ends
+            a_in = math.atan2(s * nin[1], s * nin[0])
+            rim = _arc(P[i], r, a_in, th, tolerance)
+        else:
+            rim = [P[i] + s * r * nin]
+            half = abs(th) / 2
+            if join == "miter" and 1.0 / max(math.cos(half), 1e-9) <= MITER_LIMIT:
+                m = nin + nout
+                m /= max(np.hypot(*m), _EPS)
+                rim.append(P[i] + s * m * r / math.cos(half))
+            rim = np.array(rim + [P[i] + s * r * nout])
+        B.pie(P[i], U[i], ucoef(i)[1], 0.0 if s > 0 else 1.0, 2 * r, rim)
 
     # caps
     if not closed and cap != "butt":
@@ -342,6 +361,10 @@ def render_textured(marks, width: int, height: int, s: int):
                 tri_a.append(idx[[0, 1, 2]])
                 tri_b.append(idx[[0, 2, 3]])
                 dg.append(idx[[0, 2, 1]])
+            elif kind == "tri":
+                tri_a.append(idx)
+                tri_b.append(idx)
+                dg.append(idx[[0, 0, 0]])
             else:  # uv is affine on a fan: the map of its largest triangle
                 q = mesh.xy[idx]
                 e1, e2 = q[1:-1] - q[0], q[2:] - q[0]
@@ -411,3 +434,30 @@ def render_textured(marks, width: int, height: int, s: int):
     for c in range(3):
         colour[..., c] = (np.bincount(fidx, cov * rgb[:, c], minlength=n) * norm * 255.0).reshape(height, width)
     return colour, np.clip(cover, 0.0, 1.0)
+
+
+# ----------------------------------------------------------------- SVG -----
+
+def profiled_polyline(m, tex) -> tuple[np.ndarray, np.ndarray]:
+    """SVG stand-in for a textured mark: its polyline resampled along the arc (every 1/48 of a
+    texture tile, at least 1 px; original vertices kept) with the width multiplied by the
+    texture's profile (column-average coverage, max 1) at each point's texture coordinate u:
+    ``w * (1 - strength + strength * profile(u))``. Same u as the PNG strip."""
+    from .stroke_textures import profile_at
+
+    P, W = _clean(m.xy, m.width)
+    if len(P) < 2:
+        return P, W
+    spec = m.texture
+    U = texcoord_u(P, W, tex.aspect, float(spec.scale), stroke_offset(m.xy))
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
+    w_mid = max(float(np.median(W)), MIN_TEX_WIDTH)
+    step = max(tex.aspect * float(spec.scale) * w_mid / 48.0, 1.0)
+    n = int(s[-1] // step)
+    ss = np.union1d(s, np.arange(1, n + 1) * step) if n > 0 else s
+    ss = ss[ss <= s[-1]]
+    xy = np.column_stack([np.interp(ss, s, P[:, 0]), np.interp(ss, s, P[:, 1])])
+    w = np.interp(ss, s, W)
+    u = np.interp(ss, s, U)
+    k = float(spec.strength)
+    return xy, w * (1.0 - k + k * profile_at(tex, u))

@@ -105,7 +105,7 @@ def procedural(kind: str, seed: int = 0, shape: tuple[int, int] = SIZE) -> np.nd
         t *= _edges(rng, shape, 0.1, 0.3)
     elif kind == "brush":
         # bristle streaks (per-row density, long along x) with a few dry-brush gaps
-        rows = 0.82 + 0.18 * _smoothstep(-1.0, 1.0, _noise1(rng, h, 1.0))
+        rows = 0.88 + 0.12 * _smoothstep(-1.0, 1.0, _noise1(rng, h, 1.0))
         streak = _noise(rng, shape, 0.5, 24.0)
         dry = _noise(rng, shape, 0.8, 10.0)
         vv = np.abs((np.arange(h) + 0.5) / h - 0.5)[:, None] * 2  # 0 centre .. 1 edge
@@ -116,9 +116,9 @@ def procedural(kind: str, seed: int = 0, shape: tuple[int, int] = SIZE) -> np.nd
         # coarse grain with blotches and broken, very ragged edges
         grain = _noise(rng, shape, 1.0, 1.6)
         blot = _noise(rng, shape, 3.0, 14.0)
-        t = _smoothstep(-1.0, 0.5, 0.7 * grain + 0.45 * blot + 0.45)
-        t = 0.12 + 0.88 * t
-        t *= _edges(rng, shape, 0.22, 0.15)
+        t = _smoothstep(-1.1, 0.4, 0.7 * grain + 0.45 * blot + 0.5)
+        t = 0.15 + 0.85 * t
+        t *= _edges(rng, shape, 0.18, 0.15)
     else:  # felt
         # nearly uniform ink, slightly darker edges where it pools, faint streaks
         vv = np.abs((np.arange(h) + 0.5) / h - 0.5)[:, None] * 2

@@ -261,6 +261,8 @@ class StrokeShape:
     randomness: float = opt(0.0, "float", "probability that an edge's shape is drawn at random instead",
                             min=0, max=1)
     bulge: float = opt(0.2, "float", "height of a curved edge as a fraction of its length", min=0, max=1)
+    max_edge: float = opt(12.0, "float", "edges longer than this (px) are first cut into equal pieces, so long "
+                          "straight lines get a row of small curves, not one big one", gt=0)
     seed: int = opt(0, "int", "seed of the random choice", min=0)
 
 

@@ -3,7 +3,8 @@
 Written by hand rather than through svgwrite: svgwrite prints floats like 0.30000000000000004
 and numbers ids from a process-wide counter, and byte-identical output is a promise we keep.
 Constant-width marks are ``<polyline>``/``<polygon>`` (what a plotter wants); marks whose width
-varies are filled outline paths from :mod:`nprcli.outline`.
+varies are filled outline paths from :mod:`nprcli.outline`.  Textured marks (a line set's
+``texture``) are outlines whose width follows the texture's profile along the stroke.
 """
 
 from __future__ import annotations
@@ -32,6 +33,15 @@ def _uniform(w: np.ndarray) -> bool:
 def mark_element(m: Mark, ident: str, plotter_width: float | None) -> str:
     color = _hex(m.color)
     opacity = "" if m.alpha >= 1 else f' opacity="{fmt_num(m.alpha, 3)}"'
+    if getattr(m, "texture", None) is not None and plotter_width is None:
+        # SVG cannot texture a stroke: the mark becomes an outline whose width follows the
+        # texture's profile (column-average coverage) along the stroke, see strips.profiled_polyline
+        from dataclasses import replace
+
+        from .stroke_textures import get_texture
+        from .strips import profiled_polyline
+        xy, w = profiled_polyline(m, get_texture(m.texture))
+        m = replace(m, xy=xy, width=w)
     if plotter_width is not None or _uniform(m.width):
         width = plotter_width if plotter_width is not None else float(m.width[0])
         if width <= 0:

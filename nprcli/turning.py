@@ -19,7 +19,8 @@ normal of a direction (dx, dy) is ``(dy, -dx)`` (for an edge heading right, (1, 
 screen's right; we use the y-down one, so leftward edges bulge to the left as seen on the image
 of a pen travelling along the stroke, whatever the image's orientation.
 
-Shapes are geometry: a curved edge is a quadratic Bezier arc from its start to its end whose
+Edges longer than ``max_edge`` are first cut into equal pieces (so a long straight line becomes a
+row of small curves rather than one huge arc).  Shapes are geometry: a curved edge is a quadratic Bezier arc from its start to its end whose
 control point sits ``2 * bulge * length`` off the edge's midpoint (so the arc's height is
 ``bulge * length``), sampled as a polyline (at most 2 px chords, at least 2 per edge).  Widths
 and colours are interpolated along it, so PNG (strips or outlines) and SVG (polylines or
@@ -108,9 +109,28 @@ def shape_polyline(xy: np.ndarray, shape: np.ndarray, bulge: float, *attrs: np.n
     return tuple(res)
 
 
+def subdivide(xy: np.ndarray, max_edge: float, *attrs: np.ndarray):
+    """Cut every edge longer than ``max_edge`` px into equal pieces (attributes interpolated)."""
+    xy = np.asarray(xy, np.float64)
+    if len(xy) < 2:
+        return (xy, *attrs)
+    e = np.diff(xy, axis=0)
+    k = np.maximum(np.ceil(np.hypot(e[:, 0], e[:, 1]) / max_edge), 1).astype(np.int64)
+    edge = np.repeat(np.arange(len(e)), k)
+    t = (np.arange(int(k.sum())) - (np.cumsum(k) - k)[edge]) / k[edge]
+    edge, t = np.append(edge, len(e) - 1), np.append(t, 1.0)
+    out = []
+    for v in (xy, *attrs):
+        v = np.asarray(v, np.float64)
+        tt = t.reshape((-1,) + (1,) * (v.ndim - 1))
+        out.append(v[:-1][edge] * (1 - tt) + v[1:][edge] * tt)
+    return tuple(out)
+
+
 def apply_turning(xy, width, color, spec, rng: np.random.Generator | None, closed: bool = False):
-    """The stroke (xy, width (N,), colour (N, 3)) with its edges shaped by ``spec``
-    (a :class:`nprcli.style.StrokeShape`)."""
+    """The stroke (xy, width (N,), colour (N, 3)) with its edges (after :func:`subdivide` by
+    ``spec.max_edge``) shaped by ``spec`` (a :class:`nprcli.style.StrokeShape`)."""
+    xy, width, color = subdivide(xy, spec.max_edge, width, color)
     shape = choose(xy, spec.angle, spec.randomness, rng, closed)
     return shape_polyline(xy, shape, spec.bulge, width, color)
 

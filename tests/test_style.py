@@ -49,7 +49,7 @@ def test_bundled_contents():
     assert (vis.thickness, vis.select.visibility, hid.select.visibility) == (1.2, "visible", "hidden")
     assert (hid.color, hid.thickness, hid.dash.dash, hid.dash.gap) == ("#808080", 0.7, 5.0, 3.0)
     sk = load_style("sketchy").line_sets[0]
-    assert (sk.jitter.amplitude, sk.jitter.wavelength, sk.jitter.overdraw, sk.jitter.thickness) == (1.5, 25, 3, 0.3)
+    assert (sk.jitter.amplitude, sk.jitter.wavelength, sk.jitter.overdraw, sk.jitter.thickness) == (2.2, 45, 3, 0.3)
     assert (sk.color, sk.thickness, sk.alpha) == ("#333333", 0.9, 0.8)
     pl = load_style("plotter")
     assert pl.plotter.enabled and pl.plotter.pen_width == 0.35

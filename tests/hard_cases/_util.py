@@ -111,3 +111,34 @@ def ortho_camera(forward, width=400, height=400, ortho_height=4.0, up=UP_Y, targ
     target = np.asarray(target, float)
     return Camera(target - dist * forward / np.linalg.norm(forward), target, np.asarray(up, float),
                   width, height, ortho=True, ortho_height=ortho_height)
+
+
+def torus_hidden(cam, p, R, r, leave=1e-3, samples=6000, reach=None, occluder_r=None):
+    """(N,) analytic visibility of points near the torus about z (major R, minor r): the point
+    is moved onto the analytic surface (radially in its tube section) and is hidden iff the line
+    of sight from the eye (or, orthographic, from ``reach`` in front of it) enters the solid
+    torus before it (leaving out the last ``leave`` fraction, where a contour ray grazes).
+    occluder_r: tube radius of the occluding solid (default r): r(1 ± eps) brackets grazing rays."""
+    occ = r if occluder_r is None else occluder_r
+    rho = np.hypot(p[:, 0], p[:, 1])
+    c = np.stack([p[:, 0] / rho * R, p[:, 1] / rho * R, np.zeros(len(p))], 1)
+    off = p - c
+    ps = c + off * (r / np.linalg.norm(off, axis=1))[:, None]
+    if cam.ortho:
+        reach = reach or 4.0 * (R + r)
+        d = np.broadcast_to(cam.forward, ps.shape)
+        org = ps - reach * d
+        dist = np.full(len(ps), reach)
+    else:
+        v = ps - cam.eye
+        dist = np.linalg.norm(v, axis=1)
+        d = v / dist[:, None]
+        org = np.broadcast_to(cam.eye, ps.shape)
+    out = np.zeros(len(p), bool)
+    for lo in range(0, len(p), 500):
+        sl = slice(lo, lo + 500)
+        t = np.linspace(0.0, 1.0, samples)[None, :] * (dist[sl] * (1 - leave))[:, None]
+        q = org[sl, None, :] + t[..., None] * d[sl, None, :]
+        f = (np.hypot(q[..., 0], q[..., 1]) - R) ** 2 + q[..., 2] ** 2 - occ ** 2
+        out[sl] = (f < 0).any(axis=1)
+    return out

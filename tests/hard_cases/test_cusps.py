@@ -16,7 +16,7 @@ import pytest
 from nprcli.camera import Camera
 from nprcli.shapes import torus
 
-from ._util import UP_Z, assert_finite, mesh_of, render, resample
+from ._util import UP_Z, assert_finite, mesh_of, render, resample, torus_hidden
 
 R, r = 1.0, 0.4
 NEAR_PX = 25.0
@@ -25,24 +25,6 @@ NEAR_PX = 25.0
 @pytest.fixture(scope="module")
 def torus_mesh():
     return mesh_of(torus(R, r, 240, 120))
-
-
-def _analytic_hidden(cam, p, leave=1e-3, samples=6000):
-    rho = np.hypot(p[:, 0], p[:, 1])
-    c = np.stack([p[:, 0] / rho * R, p[:, 1] / rho * R, np.zeros(len(p))], 1)
-    off = p - c
-    ps = c + off * (r / np.linalg.norm(off, axis=1))[:, None]
-    v = ps - cam.eye
-    dist = np.linalg.norm(v, axis=1)
-    d = v / dist[:, None]
-    out = np.zeros(len(p), bool)
-    for lo in range(0, len(p), 500):
-        sl = slice(lo, lo + 500)
-        t = np.linspace(0.0, 1.0, samples)[None, :] * (dist[sl] * (1 - leave))[:, None]
-        q = cam.eye + t[..., None] * d[sl, None, :]
-        f = (np.hypot(q[..., 0], q[..., 1]) - R) ** 2 + q[..., 2] ** 2 - r ** 2
-        out[sl] = (f < 0).any(axis=1)
-    return out
 
 
 @pytest.mark.parametrize("elevation", [20.0, 30.0])
@@ -65,7 +47,7 @@ def test_torus_cusps_match_analytic(torus_mesh, elevation):
     xy, _ = cam.project(pts)
     ends = np.array([s.xy[i] for s in opened for i in (0, -1)])
     near = np.min(np.linalg.norm(xy[:, None] - ends[None], axis=2), axis=1) < NEAR_PX
-    ref = _analytic_hidden(cam, pts)
+    ref = torus_hidden(cam, pts, R, r)
     assert ref.any() and (ref & near).any()  # premise: hidden contour at the cusps
     bad = ref != hid
     near_share = w[bad & near].sum() / w[near].sum()

@@ -1,0 +1,240 @@
+"""Randomized silhouette search (Markosian et al. 1997) with temporal coherence.
+
+Instead of testing every mesh edge for a front/back change, test a random fraction of them,
+chosen with probability growing with the dihedral angle (sharp edges are silhouettes far more
+often than flat ones), then trace every silhouette edge found along its loop: silhouette edges
+meet at shared vertices, so the edges around each silhouette vertex are tested until the loop
+closes or ends. Long loops are found from any one of their edges, so a small fraction finds
+nearly all of the silhouette's length; what it misses are small loops no sample hit.
+
+For frame sequences the previous frame's silhouette edges are the seeds: those still
+silhouettes are traced at once; from the others a short walk across faces moves toward the
+camera-facing side (from a back-facing start) or away from it (from a front-facing one),
+following the facing function n·v toward its zero, and testing the edges passed. A smaller
+random sample catches loops that appear.
+
+Every front/back test of an edge is counted in ``edges_tested`` (each edge at most once per
+frame); only the faces of tested edges have their facing computed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .camera import Camera
+from .mesh import Mesh
+
+DEFAULT_FRACTION = 0.02
+WEIGHT_POWER = 2.0
+WALK_STEPS = 6          # faces walked from a stale seed
+COHERENT_FRACTION = 0.25  # of the random fraction, still sampled each later frame
+
+
+@dataclass
+class SearchResult:
+    edges: np.ndarray            # sorted silhouette edge ids found
+    edges_tested: int
+    seeds: int = 0               # silhouette edges found by sampling / seeding, before tracing
+    sampled: int = 0             # edges tested at random
+
+
+class _Tester:
+    """Front/back tests of edges, each counted once; face facing computed on demand."""
+
+    def __init__(self, mesh: Mesh, camera: Camera):
+        self.mesh, self.camera = mesh, camera
+        self.tested = np.zeros(len(mesh.edges), bool)
+        self.is_sil = np.zeros(len(mesh.edges), bool)
+        self.facing = np.full(len(mesh.faces), np.nan)   # n·v, computed lazily
+        self.count = 0
+
+    def face_values(self, faces: np.ndarray) -> np.ndarray:
+        need = faces[np.isnan(self.facing[faces])]
+        if len(need):
+            need = np.unique(need)
+            m = self.mesh
+            view = self.camera.view_vectors(m.face_centers[need])
+            n = m.face_normals[need]
+            self.facing[need] = n[:, 0] * view[:, 0] + n[:, 1] * view[:, 1] + n[:, 2] * view[:, 2]
+        return self.facing[faces]
+
+    def test(self, edges: np.ndarray) -> np.ndarray:
+        """Test the untested among ``edges``; returns the newly found silhouette edges."""
+        e = np.unique(edges[~self.tested[edges]])
+        if len(e) == 0:
+            return e
+        self.tested[e] = True
+        self.count += len(e)
+        m = self.mesh
+        f0, f1 = m.edge_faces[e, 0], m.edge_faces[e, 1]
+        two = f1 >= 0
+        a = np.sign(self.face_values(f0))
+        b = np.where(two, np.sign(self.face_values(np.maximum(f1, 0))), 0)
+        b = np.where(m._winding_flipped[e], -b, b)
+        sil = e[two & (a * b < 0)]
+        self.is_sil[sil] = True
+        return sil
+
+
+def _vertex_edges(mesh: Mesh):
+    """CSR (offsets (V+1,), edge ids) of the edges around each vertex."""
+    e = mesh.edges
+    v = np.concatenate([e[:, 0], e[:, 1]])
+    ids = np.concatenate([np.arange(len(e)), np.arange(len(e))])
+    order = np.argsort(v, kind="stable")
+    counts = np.bincount(v, minlength=len(mesh.vertices))
+    return np.concatenate([[0], np.cumsum(counts)]), ids[order]
+
+
+def _incident(csr, verts: np.ndarray) -> np.ndarray:
+    off, ids = csr
+    n = off[verts + 1] - off[verts]
+    start = np.repeat(off[verts], n)
+    k = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
+    return ids[start + k]
+
+
+def trace_loops(tester: _Tester, csr, seeds: np.ndarray) -> None:
+    """Grow from silhouette edges through shared vertices, testing the edges around each
+    (a jagged mesh silhouette often has four silhouette edges at a vertex, so every edge of
+    the fan is tested, not just until the first continuation)."""
+    mesh = tester.mesh
+    visited = np.zeros(len(mesh.vertices), bool)
+    frontier = seeds
+    while len(frontier):
+        verts = np.unique(mesh.edges[frontier].reshape(-1))
+        verts = verts[~visited[verts]]
+        if len(verts) == 0:
+            break
+        visited[verts] = True
+        around = _incident(csr, verts)
+        tester.test(around)
+        frontier = around[tester.is_sil[around]]
+        frontier = np.unique(frontier[~(visited[mesh.edges[frontier, 0]] & visited[mesh.edges[frontier, 1]])])
+
+
+def dihedral_weights(mesh: Mesh) -> np.ndarray:
+    """Sampling weight per edge: its dihedral angle (radians) plus a floor so flat regions
+    are still sampled; boundary edges weigh nothing (never silhouettes)."""
+    ang = np.arccos(np.clip(mesh.edge_cos_dihedral, -1.0, 1.0))
+    ang = np.nan_to_num(ang, nan=0.0)
+    w = ang ** WEIGHT_POWER + 0.05 * (float((ang ** WEIGHT_POWER).mean()) + 1e-12)
+    w[mesh.edge_faces[:, 1] < 0] = 0.0
+    return w
+
+
+def random_search(mesh: Mesh, camera: Camera, fraction: float = DEFAULT_FRACTION, seed: int = 0,
+                  weights: np.ndarray | None = None, csr=None, rng=None) -> SearchResult:
+    """Test ``fraction`` of the edges at random (dihedral-weighted), trace the loops found."""
+    tester = _Tester(mesh, camera)
+    csr = csr if csr is not None else _vertex_edges(mesh)
+    rng = rng if rng is not None else np.random.default_rng(seed)
+    sample = _sample(mesh, fraction, weights, rng)
+    found = tester.test(sample)
+    trace_loops(tester, csr, found)
+    return SearchResult(np.flatnonzero(tester.is_sil), tester.count, len(found), len(sample))
+
+
+def _sample(mesh, fraction, weights, rng) -> np.ndarray:
+    w = dihedral_weights(mesh) if weights is None else weights
+    n_edges = int((w > 0).sum())
+    k = min(n_edges, max(1, int(round(fraction * len(mesh.edges)))))
+    if k <= 0:
+        return np.zeros(0, np.int64)
+    # Efraimidis-Spirakis: the k largest u^(1/w) are a weighted sample without replacement
+    with np.errstate(divide="ignore"):
+        key = np.where(w > 0, np.log(rng.random(len(w))) / np.where(w > 0, w, 1.0), -np.inf)
+    return np.argpartition(-key, k - 1)[:k]
+
+
+def _walk(tester: _Tester, seeds: np.ndarray, steps: int) -> np.ndarray:
+    """From stale seed edges, walk across faces toward the facing function's zero, testing
+    the edges of every face passed. Returns the silhouette edges found."""
+    mesh = tester.mesh
+    found = []
+    face = mesh.edge_faces[seeds, 0]
+    for _ in range(steps):
+        if len(face) == 0:
+            break
+        fe = mesh.face_edges[face]                              # (S, 3)
+        hit = tester.test(fe.reshape(-1))
+        if len(hit):
+            found.append(hit)
+        done = tester.is_sil[fe].any(axis=1)
+        face, fe = face[~done], fe[~done]
+        if len(face) == 0:
+            break
+        ef = mesh.edge_faces[fe]                                # (S, 3, 2)
+        other = np.where(ef[..., 0] == face[:, None], ef[..., 1], ef[..., 0])
+        valid = other >= 0
+        val = np.where(valid, tester.face_values(np.maximum(other, 0)), np.nan)
+        here = tester.face_values(face)
+        # back-facing: toward the camera (larger n·v); front-facing: away (smaller)
+        score = np.where(here[:, None] < 0, val, -val)
+        score = np.where(valid, score, -np.inf)
+        face = other[np.arange(len(face)), np.argmax(score, axis=1)]
+        face = face[face >= 0]
+        face = np.unique(face)
+    return np.concatenate(found) if found else np.zeros(0, np.int64)
+
+
+def coherent_search(mesh: Mesh, camera: Camera, previous: np.ndarray, fraction: float = DEFAULT_FRACTION,
+                    seed: int = 0, steps: int = WALK_STEPS, csr=None, weights=None, rng=None) -> SearchResult:
+    """One frame seeded with the previous frame's silhouette edges (see the module notes)."""
+    tester = _Tester(mesh, camera)
+    csr = csr if csr is not None else _vertex_edges(mesh)
+    rng = rng if rng is not None else np.random.default_rng(seed)
+    previous = np.asarray(previous, np.int64)
+    still = tester.test(previous)
+    stale = previous[~tester.is_sil[previous]]
+    moved = _walk(tester, stale, steps)
+    sample = _sample(mesh, fraction * COHERENT_FRACTION, weights, rng) if fraction > 0 else np.zeros(0, np.int64)
+    fresh = tester.test(sample)
+    seeds = np.unique(np.concatenate([still, moved, fresh]))
+    trace_loops(tester, csr, seeds)
+    return SearchResult(np.flatnonzero(tester.is_sil), tester.count, len(seeds), len(sample))
+
+
+@dataclass
+class SilhouetteTracker:
+    """Frame-to-frame search over one mesh: the first frame searches at random, later ones
+    start from the previous frame's silhouette."""
+
+    mesh: Mesh
+    fraction: float = DEFAULT_FRACTION
+    seed: int = 0
+    steps: int = WALK_STEPS
+    previous: np.ndarray | None = None
+    history: list = field(default_factory=list)
+
+    def __post_init__(self):
+        self._csr = _vertex_edges(self.mesh)
+        self._weights = dihedral_weights(self.mesh)
+        self._rng = np.random.default_rng(self.seed)
+
+    def frame(self, camera: Camera) -> SearchResult:
+        if self.previous is None:
+            r = random_search(self.mesh, camera, self.fraction, weights=self._weights, csr=self._csr, rng=self._rng)
+        else:
+            r = coherent_search(self.mesh, camera, self.previous, self.fraction, steps=self.steps,
+                                csr=self._csr, weights=self._weights, rng=self._rng)
+        self.previous = r.edges
+        self.history.append(r)
+        return r
+
+
+def edge_image_length(mesh: Mesh, camera: Camera, edges: np.ndarray) -> float:
+    """Total image length (px) of mesh edges."""
+    if len(edges) == 0:
+        return 0.0
+    xy, _ = camera.project(mesh.vertices[mesh.edges[edges]])
+    return float(np.hypot(*(xy[:, 1] - xy[:, 0]).T).sum())
+
+
+def recall(mesh: Mesh, camera: Camera, found: np.ndarray, truth: np.ndarray) -> float:
+    """Image-length fraction of the exhaustive silhouette edges that were found."""
+    total = edge_image_length(mesh, camera, truth)
+    got = edge_image_length(mesh, camera, np.intersect1d(found, truth))
+    return got / total if total > 0 else 1.0

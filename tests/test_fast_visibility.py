@@ -1,0 +1,96 @@
+"""Cheaper visibility (z-buffer, Appel's QI propagation) against the exact one-ray-per-segment QI."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import MODELS
+from nprcli.accuracy import two_sphere_scene
+from nprcli.fast_visibility import appel_qi, mislabelled_fraction, segment_lengths, zbuffer_qi
+from nprcli.pipeline import Features, Pipeline
+
+
+@pytest.fixture(scope="module")
+def two_spheres():
+    mesh, cam = two_sphere_scene(3)
+    p = Pipeline(mesh, cam, Features(types=("contour",), hidden_needed=True, crease_angle=90.0))
+    return p, p.visibility.copy()
+
+
+@pytest.fixture(scope="module")
+def bunny():
+    from nprcli.camera import orbit_camera
+    from nprcli.mesh import Mesh
+    from nprcli.mesh_io import load_objects
+
+    path = MODELS / "stanford-bunny.obj"
+    if not path.exists():
+        pytest.skip(f"missing {path}")
+    mesh = Mesh.from_objects(load_objects(path))
+    cam = orbit_camera(mesh.vertices, 1000, 1000)
+    p = Pipeline(mesh, cam, Features(types=("contour", "boundary", "crease"), hidden_needed=True))
+    return p, p.visibility.copy()
+
+
+def test_appel_two_spheres_exact(two_spheres):
+    p, ref = two_spheres
+    r = appel_qi(p)
+    assert r.qi.shape == ref.shape and r.qi.dtype == np.int32
+    assert (ref > 0).any() and (ref == 2).any()      # A's contour behind B: both of B's sheets
+    assert mislabelled_fraction(p, r.qi, ref, hidden_only=False) == 0.0
+    assert r.rays < p.stats.counts["rays_visibility"]
+    assert r.corrections == 0
+
+
+def test_appel_bunny(bunny):
+    p, ref = bunny
+    r = appel_qi(p, verify_every=16)
+    exact_rays = p.stats.counts["rays_visibility"]
+    print(f"\nappel bunny: rays {r.rays} vs {exact_rays}, forced {r.forced}, events {r.events}, "
+          f"mislabelled {mislabelled_fraction(p, r.qi, ref):.4f}, QI differs {mislabelled_fraction(p, r.qi, ref, False):.4f}")
+    assert r.rays < 0.5 * exact_rays                 # saves over half the rays
+    assert mislabelled_fraction(p, r.qi, ref) < 0.01
+    assert mislabelled_fraction(p, r.qi, ref, hidden_only=False) < 0.03
+
+
+def test_appel_verification_rays_count(bunny):
+    p, ref = bunny
+    # a ray on every segment outside cusp runs: no propagation errors left there
+    every = appel_qi(p, verify_every=1)
+    default = appel_qi(p)
+    assert every.rays > default.rays and every.detail["verify"] > 0
+    assert every.corrections > 0                     # the verification rays caught some
+    assert mislabelled_fraction(p, every.qi, ref, False) < mislabelled_fraction(p, default.qi, ref, False)
+    none = appel_qi(p, verify_every=0)
+    assert none.rays <= appel_qi(p, verify_every=4).rays
+
+
+def test_appel_refine_moves_transitions(bunny):
+    p, ref = bunny
+    r = appel_qi(p, refine=True)
+    assert len(r.elementary.chain) == len(ref)
+    assert (r.elementary.u0 <= r.elementary.u1 + 1e-12).all()
+
+
+@pytest.mark.parametrize("scene", ["two_spheres", "bunny"])
+def test_zbuffer(scene, request):
+    p, ref = request.getfixturevalue(scene)
+    r = zbuffer_qi(p)
+    assert r.qi.shape == ref.shape and r.rays == 0
+    err = mislabelled_fraction(p, r.qi, ref)
+    print(f"\nzbuffer {scene}: mislabelled {err:.4f}")
+    assert err < (0.001 if scene == "two_spheres" else 0.05)
+    # a contour point sits on the silhouette: the nearest depth in the window or the pixel
+    # under it sees the surface just inside, and wrongly hides visible contours
+    assert mislabelled_fraction(p, zbuffer_qi(p, sample="min").qi, ref) > 2 * err + 0.01
+    assert mislabelled_fraction(p, zbuffer_qi(p, sample="pixel", tol=1e-3).qi, ref) > 2 * err + 0.01
+
+
+def test_segment_lengths(two_spheres):
+    p, _ = two_spheres
+    total = segment_lengths(p.projected, p.elementary).sum()
+    xy = p.projected.xy
+    assert total == pytest.approx(np.hypot(*np.diff(xy, axis=0).T)[
+        np.concatenate([np.arange(a, b - 1) for a, b in zip(p.projected.lines.offsets[:-1],
+                                                           p.projected.lines.offsets[1:])])].sum(), rel=1e-9)

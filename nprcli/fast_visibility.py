@@ -43,7 +43,8 @@ U_END = 1e-7              # crossing this close to a piece end is at a polyline 
 
 @dataclass
 class FastQI:
-    """qi: (E,) int32 per elementary segment; rays: visibility rays cast (the G-buffer's rays
+    """qi: (E,) int32 per elementary segment; rays: ray casts (each re-cast past a surface counts,
+    like stats rays_visibility; the G-buffer's rays
     are in gbuffer_rays); corrections: verification rays that disagreed with propagation;
     forced: rays cast at breaks the crossings do not explain (Appel)."""
 

@@ -159,21 +159,24 @@ class Mesh:
     @cached_property
     def _edge_table(self):
         f = self.faces
-        half = np.stack([f, np.roll(f, -1, axis=1)], axis=2).reshape(-1, 2)  # (3F, 2), edge k = (f[k], f[k+1])
-        key = np.sort(half, axis=1)
-        packed = key[:, 0] * (len(self.vertices) + 1) + key[:, 1]
-        order = np.argsort(packed, kind="stable")
+        start_v = f.reshape(-1)                      # half-edge h = 3*face + k runs f[k] -> f[k+1]
+        end_v = f[:, [1, 2, 0]].reshape(-1)
+        lo, hi = np.minimum(start_v, end_v), np.maximum(start_v, end_v)
+        packed = lo * (len(self.vertices) + 1) + hi
+        order = np.argsort(packed, kind="stable")    # stable: "first two faces" is deterministic
         sp = packed[order]
-        new = np.concatenate([[True], sp[1:] != sp[:-1]]) if len(sp) else np.zeros(0, bool)
+        new = np.empty(len(sp), bool)
+        if len(sp):
+            new[0] = True
+            np.not_equal(sp[1:], sp[:-1], out=new[1:])
         start = np.flatnonzero(new)
-        counts = np.diff(np.concatenate([start, [len(sp)]]))
+        counts = np.diff(np.append(start, len(sp)))
         inverse = np.empty(len(packed), np.int64)
         inverse[order] = np.cumsum(new) - 1
-        edges = key[order[start]]
-        face_edges = inverse.reshape(-1, 3)
         h0 = order[start]
+        edges = np.stack([lo[h0], hi[h0]], axis=1)
         h1 = np.where(counts >= 2, order[np.minimum(start + 1, len(order) - 1)], -1)
-        return edges, face_edges, counts, np.stack([h0, h1], axis=1)
+        return edges, inverse.reshape(-1, 3), counts, np.stack([h0, h1], axis=1)
 
     @property
     def edges(self) -> np.ndarray:

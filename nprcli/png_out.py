@@ -38,16 +38,18 @@ def render_png(layers: list[Layer], width: int, height: int, background: str | N
         base[..., :3] = base[..., :3] * (1 - a) + underlay[..., :3] * 255.0 * a
         base[..., 3] = base[..., 3] * (1 - a[..., 0]) + 255.0 * a[..., 0]
     for layer in layers:
-        colour = Image.new("RGB", (width * s, height * s), (0, 0, 0))   # premultiplied
-        cover = Image.new("L", (width * s, height * s), 0)
-        dc, dm = ImageDraw.Draw(colour), ImageDraw.Draw(cover)
-        drew = False
         textured = [] if layer.plotter else [m for m in layer.marks if getattr(m, "texture", None) is not None]
         if textured:  # strip meshes with the texture sampled per supersample (nprcli.strips)
             from .strips import render_textured
             c, a = render_textured(textured, width, height, s)
             base[..., :3] = base[..., :3] * (1 - a[..., None]) + c
             base[..., 3] = base[..., 3] * (1 - a) + 255.0 * a
+            if len(textured) == len(layer.marks):
+                continue
+        colour = Image.new("RGB", (width * s, height * s), (0, 0, 0))   # premultiplied
+        cover = Image.new("L", (width * s, height * s), 0)
+        dc, dm = ImageDraw.Draw(colour), ImageDraw.Draw(cover)
+        drew = False
         for m in layer.marks:
             if textured and getattr(m, "texture", None) is not None:
                 continue

@@ -331,13 +331,17 @@ def render_textured(marks, width: int, height: int, s: int):
     Returns (colour (H, W, 3) premultiplied 0..255 float64, coverage (H, W) 0..1): the same
     quantities as the box-reduced colour / cover images of the plain PNG path.
     """
+    _T0=__import__("time").perf_counter()
     from PIL import Image, ImageDraw
 
     from .stroke_textures import get_texture, sample
 
     texs, tex_ids = [], {}
+    print('L10', round(__import__('time').perf_counter()-_T0,3))
     outlines, maps_a, maps_b, diag, prim_mark = [], [], [], [], []
+    print('L11', round(__import__('time').perf_counter()-_T0,3))
     mark_level, mark_tex, mark_rgb, mark_alpha, mark_strength = [], [], [], [], []
+    print('L12', round(__import__('time').perf_counter()-_T0,3))
     for mi, m in enumerate(marks):
         tex = get_texture(m.texture)
         key = id(tex)
@@ -378,59 +382,99 @@ def render_textured(marks, width: int, height: int, s: int):
         maps_b.append(_affine(xy, mesh.uv, np.array(tri_b)))
         diag.append(xy[np.array(dg)])  # (K, 3, 2): diagonal start, end, a vertex on side a
     colour = np.zeros((height, width, 3))
+    print('L52', round(__import__('time').perf_counter()-_T0,3))
     cover = np.zeros((height, width))
+    print('L53', round(__import__('time').perf_counter()-_T0,3))
     if not outlines:
         return colour, cover
     maps_a, maps_b, diag = np.concatenate(maps_a), np.concatenate(maps_b), np.concatenate(diag)
+    print('L56', round(__import__('time').perf_counter()-_T0,3))
     prim_mark = np.asarray(prim_mark)
+    print('L57', round(__import__('time').perf_counter()-_T0,3))
     # index buffer over the bounding box of everything (supersampled frame)
     allp = np.vstack(outlines)
+    print('L59', round(__import__('time').perf_counter()-_T0,3))
     x0 = max(int(math.floor(allp[:, 0].min())) - 1, 0)
+    print('L60', round(__import__('time').perf_counter()-_T0,3))
     y0 = max(int(math.floor(allp[:, 1].min())) - 1, 0)
+    print('L61', round(__import__('time').perf_counter()-_T0,3))
     x1 = min(int(math.ceil(allp[:, 0].max())) + 2, width * s)
+    print('L62', round(__import__('time').perf_counter()-_T0,3))
     y1 = min(int(math.ceil(allp[:, 1].max())) + 2, height * s)
+    print('L63', round(__import__('time').perf_counter()-_T0,3))
     if x1 <= x0 or y1 <= y0:
         return colour, cover
     img = Image.new("I", (x1 - x0, y1 - y0), 0)
+    print('L66', round(__import__('time').perf_counter()-_T0,3))
     draw = ImageDraw.Draw(img)
+    print('L67', round(__import__('time').perf_counter()-_T0,3))
     off = np.array([x0, y0], np.float64)
+    print('L68', round(__import__('time').perf_counter()-_T0,3))
     for k, poly in enumerate(outlines):
         draw.polygon((poly - off).ravel().tolist(), fill=k + 1)
     buf = np.asarray(img)
+    print('L71', round(__import__('time').perf_counter()-_T0,3))
     flat = np.flatnonzero(buf)
+    print('L72', round(__import__('time').perf_counter()-_T0,3))
     if len(flat) == 0:
         return colour, cover
     prim = buf.ravel()[flat].astype(np.int64) - 1
+    print('L75', round(__import__('time').perf_counter()-_T0,3))
     bw = x1 - x0
+    print('L76', round(__import__('time').perf_counter()-_T0,3))
     py, px = np.divmod(flat, bw)
+    print('L77', round(__import__('time').perf_counter()-_T0,3))
     px = px + x0
+    print('L78', round(__import__('time').perf_counter()-_T0,3))
     py = py + y0
+    print('L79', round(__import__('time').perf_counter()-_T0,3))
     fx, fy = px.astype(np.float64), py.astype(np.float64)
+    print('L80', round(__import__('time').perf_counter()-_T0,3))
     # which triangle of the quad: the side of the diagonal (d0 -> d1) the sample is on
     d0, d1, dv = diag[prim, 0], diag[prim, 1], diag[prim, 2]
+    print('L82', round(__import__('time').perf_counter()-_T0,3))
     ex, ey = d1[:, 0] - d0[:, 0], d1[:, 1] - d0[:, 1]
+    print('L83', round(__import__('time').perf_counter()-_T0,3))
     side_p = ex * (fy - d0[:, 1]) - ey * (fx - d0[:, 0])
+    print('L84', round(__import__('time').perf_counter()-_T0,3))
     side_a = ex * (dv[:, 1] - d0[:, 1]) - ey * (dv[:, 0] - d0[:, 0])
+    print('L85', round(__import__('time').perf_counter()-_T0,3))
     use_a = side_p * side_a >= 0
+    print('L86', round(__import__('time').perf_counter()-_T0,3))
     M = np.where(use_a[:, None, None], maps_a[prim], maps_b[prim])
+    print('L87', round(__import__('time').perf_counter()-_T0,3))
     u = M[:, 0, 0] * fx + M[:, 0, 1] * fy + M[:, 0, 2]
+    print('L88', round(__import__('time').perf_counter()-_T0,3))
     v = M[:, 1, 0] * fx + M[:, 1, 1] * fy + M[:, 1, 2]
+    print('L89', round(__import__('time').perf_counter()-_T0,3))
     mk = prim_mark[prim]
+    print('L90', round(__import__('time').perf_counter()-_T0,3))
     level = np.asarray(mark_level)[mk]
+    print('L91', round(__import__('time').perf_counter()-_T0,3))
     tid = np.asarray(mark_tex)[mk]
+    print('L92', round(__import__('time').perf_counter()-_T0,3))
     ink = np.empty(len(flat), np.float32)
+    print('L93', round(__import__('time').perf_counter()-_T0,3))
     key = tid * 64 + level
+    print('L94', round(__import__('time').perf_counter()-_T0,3))
     for kk in np.unique(key):
         sel = key == kk
         tex = texs[int(kk) // 64]
         ink[sel] = sample(tex.levels[int(kk) % 64], u[sel], v[sel])
     strength = np.asarray(mark_strength)[mk]
+    print('L99', round(__import__('time').perf_counter()-_T0,3))
     cov = np.asarray(mark_alpha)[mk] * (1.0 - strength + strength * ink)
+    print('L100', round(__import__('time').perf_counter()-_T0,3))
     fidx = (py // s) * width + (px // s)
+    print('L101', round(__import__('time').perf_counter()-_T0,3))
     n = width * height
+    print('L102', round(__import__('time').perf_counter()-_T0,3))
     norm = 1.0 / (s * s)
+    print('L103', round(__import__('time').perf_counter()-_T0,3))
     cover = (np.bincount(fidx, cov, minlength=n) * norm).reshape(height, width)
+    print('L104', round(__import__('time').perf_counter()-_T0,3))
     rgb = np.asarray(mark_rgb, np.float64)[mk]
+    print('L105', round(__import__('time').perf_counter()-_T0,3))
     for c in range(3):
         colour[..., c] = (np.bincount(fidx, cov * rgb[:, c], minlength=n) * norm * 255.0).reshape(height, width)
     return colour, np.clip(cover, 0.0, 1.0)
@@ -443,21 +487,36 @@ def profiled_polyline(m, tex) -> tuple[np.ndarray, np.ndarray]:
     texture tile, at least 1 px; original vertices kept) with the width multiplied by the
     texture's profile (column-average coverage, max 1) at each point's texture coordinate u:
     ``w * (1 - strength + strength * profile(u))``. Same u as the PNG strip."""
+    print('L117', round(__import__('time').perf_counter()-_T0,3))
     from .stroke_textures import profile_at
+    print('L118', round(__import__('time').perf_counter()-_T0,3))
 
     P, W = _clean(m.xy, m.width)
+    print('L120', round(__import__('time').perf_counter()-_T0,3))
     if len(P) < 2:
         return P, W
     spec = m.texture
+    print('L123', round(__import__('time').perf_counter()-_T0,3))
     U = texcoord_u(P, W, tex.aspect, float(spec.scale), stroke_offset(m.xy))
+    print('L124', round(__import__('time').perf_counter()-_T0,3))
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
+    print('L125', round(__import__('time').perf_counter()-_T0,3))
     w_mid = max(float(np.median(W)), MIN_TEX_WIDTH)
+    print('L126', round(__import__('time').perf_counter()-_T0,3))
     step = max(tex.aspect * float(spec.scale) * w_mid / 48.0, 1.0)
+    print('L127', round(__import__('time').perf_counter()-_T0,3))
     n = int(s[-1] // step)
+    print('L128', round(__import__('time').perf_counter()-_T0,3))
     ss = np.union1d(s, np.arange(1, n + 1) * step) if n > 0 else s
+    print('L129', round(__import__('time').perf_counter()-_T0,3))
     ss = ss[ss <= s[-1]]
+    print('L130', round(__import__('time').perf_counter()-_T0,3))
     xy = np.column_stack([np.interp(ss, s, P[:, 0]), np.interp(ss, s, P[:, 1])])
+    print('L131', round(__import__('time').perf_counter()-_T0,3))
     w = np.interp(ss, s, W)
+    print('L132', round(__import__('time').perf_counter()-_T0,3))
     u = np.interp(ss, s, U)
+    print('L133', round(__import__('time').perf_counter()-_T0,3))
     k = float(spec.strength)
+    print('L134', round(__import__('time').perf_counter()-_T0,3))
     return xy, w * (1.0 - k + k * profile_at(tex, u))

@@ -57,10 +57,25 @@ class Texture:
 
 # ------------------------------------------------------------- procedural ---
 
+def _gauss1d(a: np.ndarray, sigma: float, axis: int, wrap: bool) -> np.ndarray:
+    """Gaussian blur along one axis by FFT: periodic (``wrap``) or with mirrored ends."""
+    if sigma <= 0:
+        return a
+    a = np.moveaxis(np.asarray(a, np.float64), axis, -1)
+    n = a.shape[-1]
+    pad = 0
+    if not wrap and n > 1:
+        pad = min(int(3 * sigma) + 1, n - 1)
+        a = np.concatenate([a[..., pad:0:-1], a, a[..., -2:-pad - 2:-1]], axis=-1)
+    m = a.shape[-1]
+    g = np.exp(-2.0 * (np.pi * np.fft.rfftfreq(m) * sigma) ** 2)
+    out = np.fft.irfft(np.fft.rfft(a, axis=-1) * g, m, axis=-1)[..., pad:pad + n]
+    return np.moveaxis(out, -1, axis)
+
+
 def _blur(a: np.ndarray, sy: float, sx: float) -> np.ndarray:
-    """Gaussian blur, periodic along x (columns), reflected across y (rows)."""
-    from scipy.ndimage import gaussian_filter
-    return gaussian_filter(a, (sy, sx), mode=("reflect", "wrap"))
+    """Gaussian blur, periodic along x (columns), mirrored across y (rows)."""
+    return _gauss1d(_gauss1d(a, sx, 1, True), sy, 0, False)
 
 
 def _noise(rng, shape, sy, sx) -> np.ndarray:
@@ -69,8 +84,7 @@ def _noise(rng, shape, sy, sx) -> np.ndarray:
 
 
 def _noise1(rng, n, sigma) -> np.ndarray:
-    from scipy.ndimage import gaussian_filter1d
-    x = gaussian_filter1d(rng.standard_normal(n), sigma, mode="wrap")
+    x = _gauss1d(rng.standard_normal(n), sigma, 0, True)
     return (x - x.mean()) / max(x.std(), 1e-12)
 
 
@@ -167,9 +181,7 @@ def _mips(t: np.ndarray) -> tuple:
 
 def _profile(t: np.ndarray) -> np.ndarray:
     """Column-average coverage along the texture, smoothed over 1/32 of its length, max 1."""
-    from scipy.ndimage import gaussian_filter1d
-    col = t.mean(axis=0).astype(np.float64)
-    col = gaussian_filter1d(col, max(t.shape[1] / 64.0, 0.5), mode="wrap")
+    col = _gauss1d(t.mean(axis=0), max(t.shape[1] / 64.0, 0.5), 0, True)
     return col / max(col.max(), 1e-6)
 
 

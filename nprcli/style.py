@@ -327,7 +327,7 @@ class Fill:
     length: float = opt(0.04, "float", "hatch: world-space hatch length as a fraction of the model diagonal", gt=0)
     max_piece: float = opt(4.0, "float", "hatch: longest straight piece of a hatch line on screen, px", gt=0)
     # engrave (Leister): plane families
-    planes: list = opt([[1.0, 0.35, 0.0, 0.0, 0.012]], "array",
+    planes: list = opt([(1.0, 0.35, 0.0, 0.0, 0.012)], "array",
                        "engrave: plane families [e_x, e_y, e_z, e_4, a]: world normal e, offset e_4 and period a "
                        "(both fractions of the model diagonal)", min_items=1,
                        items=Spec("array", items=(num(), num(), num(), num(), num(gt=0))))

@@ -105,3 +105,21 @@ def test_sliver_strip_on_a_plane(thin):
     assert_finite(strokes)
     vis = sum(s.length() for s in strokes if s.qi == 0 and s.kind == "boundary")
     assert abs(vis - 400.0) < 0.01, [(s.kind, s.qi, s.length()) for s in strokes]
+
+
+def test_every_face_degenerate_cli(tmp_path):
+    """An OBJ whose faces all repeat a vertex: it loads (npr info: 2 degenerate faces dropped,
+    0 faces left). Expected from render: either an empty drawing (exit 0, no strokes) or one
+    'npr: error:' line naming the file, never an internal error."""
+    path = tmp_path / "alldeg.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 1 2\nf 2 3 3\n")
+    doc = json.loads(run_npr("info", path, "--json", check=True).stdout)
+    assert (doc["faces"], doc["degenerate_faces_dropped"]) == (0, 2)
+    out = tmp_path / "alldeg.json"
+    proc = run_npr("render", path, "-o", out)
+    assert "internal error" not in proc.stderr, proc.stderr
+    if proc.returncode == 0:
+        assert json.loads(out.read_text())["strokes"] == []
+    else:
+        lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+        assert len(lines) == 1 and lines[0].startswith("npr: error:") and str(path) in lines[0], proc.stderr

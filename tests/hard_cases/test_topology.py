@@ -26,7 +26,8 @@ def test_hemisphere_contour_ends_on_boundary(hemisphere, ortho):
     """Dome z >= 0 (open at the equator) seen from 30 degrees above the -y side. Expected: one
     open visible contour (the dome's outline) whose two ends lie on the rim (z = 0) near the
     analytic rim contour points (±1, 0, 0) (ortho) or (±sqrt(1 - y0²), y0, 0), y0 = −1/|eye_y|
-    (perspective: n·(C − x) = 0 on the rim), within 0.02; the rim split exactly there (a T-junction) into two strokes: the near half
+    (perspective: n·(C − x) = 0 on the rim), within one rim segment (2π/64: the rim vertices'
+    normals average only the faces above them, so they tilt up and the zero of d moves); the rim split exactly there (a T-junction) into two strokes: the near half
     (y < 0) visible, the far half (y > 0) behind the dome with QI 1, of similar length."""
     e = np.radians(30.0)
     eye = 10.0 * np.array([0.0, -np.cos(e), np.sin(e)])
@@ -42,7 +43,7 @@ def test_hemisphere_contour_ends_on_boundary(hemisphere, ortho):
     y0 = 0.0 if ortho else 1.0 / eye[1]
     want = np.array([[-np.sqrt(1 - y0 ** 2), y0, 0.0], [np.sqrt(1 - y0 ** 2), y0, 0.0]])
     ends = ends[np.argsort(ends[:, 0])]
-    assert np.linalg.norm(ends - want, axis=1).max() < 0.02, (ends, want)
+    assert np.linalg.norm(ends - want, axis=1).max() < 2 * np.pi / 64, (ends, want)
     assert sorted(s.qi for s in rim) == [0, 1], [(s.qi, s.length()) for s in rim]
     near = next(s for s in rim if s.qi == 0)
     far = next(s for s in rim if s.qi == 1)

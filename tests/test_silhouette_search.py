@@ -1,0 +1,74 @@
+"""Randomized silhouette search (Markosian et al.) against the exhaustive mesh silhouette."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import MODELS
+from nprcli.camera import Camera, orbit_camera
+from nprcli.features import silhouette_edges
+from nprcli.shapes import as_mesh, icosphere, torus
+from nprcli.silhouette_search import SilhouetteTracker, random_search, recall
+
+
+@pytest.fixture(scope="module")
+def bunny():
+    from nprcli.mesh import Mesh
+    from nprcli.mesh_io import load_objects
+
+    path = MODELS / "stanford-bunny.obj"
+    if not path.exists():
+        pytest.skip(f"missing {path}")
+    return Mesh.from_objects(load_objects(path))
+
+
+def test_one_loop_found_from_one_edge():
+    mesh = as_mesh(icosphere(4))
+    cam = Camera([0.3, 0.2, 4.0], [0, 0, 0], [0, 1, 0], 500, 500)
+    truth = silhouette_edges(mesh, cam)
+    r = random_search(mesh, cam, fraction=0.01, seed=1)
+    assert set(r.edges.tolist()) == set(truth.tolist())
+    assert r.edges_tested < 0.2 * len(mesh.edges)
+
+
+def test_torus_two_loops():
+    mesh = as_mesh(torus(1.0, 0.4, 64, 32))
+    cam = orbit_camera(mesh.vertices, 500, 500, view=(20, 40))
+    truth = silhouette_edges(mesh, cam)
+    r = random_search(mesh, cam, fraction=0.01, seed=0)
+    assert recall(mesh, cam, r.edges, truth) == 1.0
+
+
+def test_bunny_single_frame(bunny):
+    cam = orbit_camera(bunny.vertices, 1000, 1000)
+    truth = silhouette_edges(bunny, cam)
+    n = len(bunny.edges)
+    rows = []
+    for f in (0.005, 0.02, 0.05):
+        r = random_search(bunny, cam, fraction=f, seed=0)
+        assert np.isin(r.edges, truth).all()            # never a false silhouette
+        rows.append((f, recall(bunny, cam, r.edges, truth), r.edges_tested / n))
+    print("\nbunny (fraction, recall, tested):", [tuple(round(x, 4) for x in row) for row in rows])
+    # the long loops are found from any edge; the misses are loops of a few edges no sample hit
+    f, rec, tested = rows[1]
+    assert tested < 0.10 and rec > 0.85
+    assert rows[2][1] > rows[0][1]
+
+
+def test_bunny_turntable_coherence(bunny):
+    tracker = SilhouetteTracker(bunny, fraction=0.02, seed=0)
+    n = len(bunny.edges)
+    recs, tested = [], []
+    for az in range(0, 360, 10):
+        cam = orbit_camera(bunny.vertices, 1000, 1000, view=(az, 20))
+        r = tracker.frame(cam)
+        truth = silhouette_edges(bunny, cam)
+        assert np.isin(r.edges, truth).all()
+        recs.append(recall(bunny, cam, r.edges, truth))
+        tested.append(r.edges_tested / n)
+    print(f"\nturntable: recall mean {np.mean(recs):.4f} min {np.min(recs):.4f}; tested mean "
+          f"{np.mean(tested[1:]):.4f} max {np.max(tested[1:]):.4f} (first {tested[0]:.4f})")
+    assert max(tested[1:]) < 0.3                          # far fewer than exhaustive (1.0)
+    assert np.mean(tested[1:]) < 0.2
+    assert np.mean(recs[1:]) > 0.9 and min(recs) > 0.8

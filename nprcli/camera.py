@@ -64,6 +64,11 @@ class Camera:
             x, y = c[..., 0] * inv, c[..., 1] * inv
         return np.stack([0.5 * self.width + x, 0.5 * self.height - y], axis=-1), z
 
+    def camera_to_world_direction(self, d) -> np.ndarray:
+        """A direction given in the style's camera space (x right, y up, z toward the viewer)."""
+        d = np.asarray(d, np.float64)
+        return d[0] * self.right + d[1] * self.true_up - d[2] * self.forward
+
     def view_vectors(self, p: np.ndarray) -> np.ndarray:
         """(..., 3) vector from the point toward the viewer (unnormalized for perspective)."""
         if self.ortho:

@@ -167,6 +167,9 @@ def clip_polylines(pl: Polylines, planes: np.ndarray) -> Polylines:
             out_kind.append(pl.kind[c])
             continue
         run_p, run_n, run_s = [], [], []
+        chain_first = {}
+        if inside[a]:
+            chain_first[c] = len(out_pts)  # the first run of this chain starts at its start
 
         def flush():
             if len(run_s):
@@ -198,7 +201,17 @@ def clip_polylines(pl: Polylines, planes: np.ndarray) -> Polylines:
             run_s.append(pl.piece_seg[po[c] + i - a])
             if hi < 1:
                 flush()
+        open_at_end = len(run_s) > 0
         flush()
+        first_run = chain_first.get(c)
+        if pl.closed[c] and open_at_end and first_run is not None and first_run != len(out_pts) - 1:
+            # a closed chain cut by the view volume: the run through its start is one piece
+            tail = len(out_pts) - 1
+            out_pts[first_run] = np.vstack([out_pts[tail], out_pts[first_run][1:]])
+            out_nrm[first_run] = np.vstack([out_nrm[tail], out_nrm[first_run][1:]])
+            out_seg[first_run] = np.concatenate([out_seg[tail], out_seg[first_run]])
+            for lst in (out_pts, out_nrm, out_seg, out_closed, out_kind):
+                lst.pop()
     if not out_pts:
         return Polylines(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(1, np.int64),
                          np.zeros(0, np.int64), np.zeros(0, bool), np.zeros(0, np.int8))

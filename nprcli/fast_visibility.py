@@ -296,7 +296,7 @@ def appel_qi(pipe, verify_every: int = APPEL_VERIFY, refine: bool = False) -> Fa
     out_el = el
     if refine:
         b2 = caster.rays_cast
-        out_el, _ = refine_transitions(proj, seg, el, qi, caster, cam)
+        out_el, _, qi = refine_transitions(proj, seg, el, qi, caster, cam)
         rays += caster.rays_cast - b2
     return FastQI(qi, int(rays), 0, time.perf_counter() - t0, corrections, int(ray.sum() - verify.sum()),
                   int(len(ev["u"])), out_el, detail)

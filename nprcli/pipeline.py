@@ -266,7 +266,7 @@ class Pipeline:
         qi = assign_qi(self.projected, self.segments, self.elementary, caster, self.camera)
         qi = hide_coincident(self.projected, self.elementary, qi, self.camera.ortho)
         primary = caster.rays_cast - before
-        el, _ = refine_transitions(self.projected, self.segments, self.elementary, qi, caster, self.camera)
+        el, _, qi = refine_transitions(self.projected, self.segments, self.elementary, qi, caster, self.camera)
         self.__dict__["elementary"] = el
         self.stats.count("rays", caster.rays_cast - before)
         self.stats.count("rays_visibility", primary)
@@ -275,7 +275,8 @@ class Pipeline:
 
     @stage
     def strokes(self) -> list[Stroke]:
-        out = build_strokes(self.projected, self.segments, self.elementary, self.visibility,
+        qi = self.visibility  # first: it refines the elementary segments' boundaries
+        out = build_strokes(self.projected, self.segments, self.elementary, qi,
                             self.camera.ortho, self.surface.face_object, self.features.hidden_needed)
         self.stats.count("strokes", len(out))
         self.stats.count("strokes_hidden", sum(1 for s in out if s.qi > 0))

@@ -163,6 +163,10 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
     if mesh is None:
         with stats.stage("load"):
             mesh = Mesh.from_objects(load_objects(req.model))
+    if len(mesh.faces) == 0:
+        r = mesh.report
+        raise NprError(f"{req.model}: no usable faces ({r.degenerate_dropped} degenerate and "
+                       f"{r.duplicate_faces_dropped} duplicate faces dropped)")
     stats.count("faces", len(mesh.faces))
     stats.count("vertices", len(mesh.vertices))
     width, height = req.size or style.page.size or (1024, 1024)

@@ -20,12 +20,10 @@ Joins are triangle fans from the vertex (v = 0.5) to the outer rim (v = the oute
 running round the corner; caps are fans whose texture coordinates are an affine function of
 the position (u continuing past the end along the tangent, v across it).
 
-:func:`render_textured` rasterizes many strips at once: every quad or fan is filled into an
-integer *index buffer* (Pillow, in the supersampled frame) with its own id, then, for every
-covered sample, the texture coordinates come from the affine (barycentric) map of the triangle
-of that quad containing the sample, and the texture is sampled bilinearly from the mip level
-matching the stroke width (numpy, vectorized over all samples).  Where strips overlap the
-last one drawn wins.
+:func:`render_textured` rasterizes many strips at once, in numpy: every triangle is
+scan-converted (exact spans of sample centres per row from its barycentric coordinates), uv
+interpolated barycentrically, and the texture sampled bilinearly from the mip level matching
+the stroke width, all vectorized over the samples.  Where triangles overlap (joins, crossing strokes) a sample keeps the most ink.
 """
 
 from __future__ import annotations
@@ -174,6 +172,50 @@ def _arc(center, r, a0, sweep, tol):
     return center + r * np.column_stack([np.cos(ang), np.sin(ang)])
 
 
+_SHRINK = (0.75, 0.5, 0.35, 0.25, 0.15, 0.08, 0.03, 0.0)
+
+
+def _folded(L, R) -> np.ndarray:
+    """(n-1,) True where the quad between stations i and i+1 folds over."""
+    l0, l1, r1, r0 = L[:-1], L[1:], R[1:], R[:-1]
+
+    def cr(p, q, r):
+        return (q[:, 0] - p[:, 0]) * (r[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (r[:, 0] - p[:, 0])
+    eps = -1e-9 * max(1.0, float(np.abs(L).max()), float(np.abs(R).max())) ** 2
+    m = np.minimum(np.minimum(cr(l0, l1, r1), cr(l0, r1, r0)), np.minimum(cr(l0, l1, r0), cr(l1, r1, r0)))
+    return m < eps
+
+
+def _unfold(Ls, Rs, C):
+    """Pull station offsets toward the centre line where a quad still folds over (inner sides
+    of piece ends on tight curves, abrupt width changes): the strip never turns inside out."""
+    if len(Ls) < 2:
+        return
+    L, R = np.array(Ls), np.array(Rs)
+    for _ in range(4 * len(L)):
+        bad = np.flatnonzero(_folded(L, R))
+        if len(bad) == 0:
+            break
+        j = int(bad[0])
+        fixed = False
+        for k in (j + 1, j):
+            lk, rk, pk = L[k].copy(), R[k].copy(), C[k]
+            for f in _SHRINK:
+                for cl, cr_ in ((1.0, f), (f, 1.0), (f, f)):
+                    L[k], R[k] = pk + cl * (lk - pk), pk + cr_ * (rk - pk)
+                    if not _folded(L[j:j + 2], R[j:j + 2])[0]:
+                        fixed = True
+                        break
+                if fixed:
+                    break
+            if fixed:
+                break
+            L[k], R[k] = lk, rk
+        if not fixed:
+            L[j], R[j], L[j + 1], R[j + 1] = C[j], C[j], C[j + 1], C[j + 1]
+    Ls[:], Rs[:] = list(L), list(R)
+
+
 def build_strip(xy, width, closed: bool = False, cap: str = "round", join: str = "round",
                 aspect: float = 8.0, scale: float = 1.0, u0: float = 0.0,
                 split_angle: float = SPLIT_ANGLE, tolerance: float = 0.25) -> StripMesh:
@@ -243,6 +285,7 @@ def build_strip(xy, width, closed: bool = False, cap: str = "round", join: str =
             lp, rp = offsets(i, seg)
             Ls.append(lp)
             Rs.append(rp)
+        _unfold(Ls, Rs, P[a:b + 1])
         st = np.arange(a, b + 1)
         uu = U[st]
         Li = B.add(np.array(Ls), np.column_stack([uu, np.zeros(len(st))]), 2 * R[st])
@@ -310,173 +353,123 @@ def strip_of_mark(m, tex) -> StripMesh:
 
 # ------------------------------------------------------------ rasterizing ---
 
-def _affine(xy, uv, tri):
-    """(K, 2, 3) maps [u, v] = M @ [x, y, 1] of triangles ``tri`` (K, 3); degenerate ones give
-    the first vertex's uv everywhere."""
-    A = np.ones((len(tri), 3, 3))
-    A[:, :2, :] = np.transpose(xy[tri], (0, 2, 1))  # columns = vertices
-    Uv = np.transpose(uv[tri], (0, 2, 1))  # (K, 2, 3)
-    det = np.linalg.det(A)
-    ok = np.abs(det) > 1e-9
-    M = np.zeros((len(tri), 2, 3))
-    if ok.any():
-        M[ok] = Uv[ok] @ np.linalg.inv(A[ok])
-    M[~ok, :, 2] = uv[tri[~ok, 0]]
-    return M
+def _triangles(marks, s):
+    """All strip triangles of the marks in the supersampled frame: (K, 3, 2) corners, (K, 3, 2)
+    uv, (K,) mark index; plus per-mark texture / mip level tables."""
+    from .stroke_textures import get_texture
+
+    texs, tex_ids = [], {}
+    corners, uvs, owner = [], [], []
+    mark_level, mark_tex = [], []
+    for mi, m in enumerate(marks):
+        tex = get_texture(m.texture)
+        if id(tex) not in tex_ids:
+            tex_ids[id(tex)] = len(texs)
+            texs.append(tex)
+        mark_tex.append(tex_ids[id(tex)])
+        wmax = float(np.max(m.width)) if len(m.width) else 0.0
+        mark_level.append(tex.level_for(wmax * s))
+        mesh = strip_of_mark(m, tex)
+        if len(mesh.tris):
+            corners.append(mesh.xy[mesh.tris] * s)
+            uvs.append(mesh.uv[mesh.tris])
+            owner.append(np.full(len(mesh.tris), mi))
+    if not corners:
+        return None
+    return (np.concatenate(corners), np.concatenate(uvs), np.concatenate(owner),
+            texs, np.asarray(mark_tex), np.asarray(mark_level))
 
 
 def render_textured(marks, width: int, height: int, s: int):
     """Rasterize textured marks (every ``m.texture`` a StrokeTexture) at ``s`` x supersampling.
 
-    Returns (colour (H, W, 3) premultiplied 0..255 float64, coverage (H, W) 0..1): the same
-    quantities as the box-reduced colour / cover images of the plain PNG path.
+    Scanline conversion in numpy, all triangles at once: for every (triangle, sample row) pair
+    the span of sample centres with all barycentric coordinates >= 0 is solved exactly, the
+    spans are expanded to samples, uv is interpolated (affine per triangle) and the texture
+    sampled bilinearly from the mark's mip level.  Where triangles overlap (joins, crossing
+    strokes) a sample keeps the most ink.  Returns (colour (H, W, 3) premultiplied 0..255,
+    coverage (H, W) 0..1): the quantities of the box-reduced images of the plain PNG path.
     """
-    _T0=__import__("time").perf_counter()
-    from PIL import Image, ImageDraw
+    from .stroke_textures import sample
 
-    from .stroke_textures import get_texture, sample
-
-    texs, tex_ids = [], {}
-    print('L10', round(__import__('time').perf_counter()-_T0,3))
-    outlines, maps_a, maps_b, diag, prim_mark = [], [], [], [], []
-    print('L11', round(__import__('time').perf_counter()-_T0,3))
-    mark_level, mark_tex, mark_rgb, mark_alpha, mark_strength = [], [], [], [], []
-    print('L12', round(__import__('time').perf_counter()-_T0,3))
-    for mi, m in enumerate(marks):
-        tex = get_texture(m.texture)
-        key = id(tex)
-        if key not in tex_ids:
-            tex_ids[key] = len(texs)
-            texs.append(tex)
-        mesh = strip_of_mark(m, tex)
-        mark_tex.append(tex_ids[key])
-        wmax = float(np.max(m.width)) if len(m.width) else 0.0
-        mark_level.append(tex.level_for(wmax * s))
-        mark_rgb.append(m.color)
-        mark_alpha.append(float(m.alpha))
-        mark_strength.append(float(m.texture.strength))
-        if not mesh.groups:
-            continue
-        xy = mesh.xy * s
-        tri_a, tri_b, dg = [], [], []
-        for kind, idx in mesh.groups:
-            outlines.append(xy[idx])
-            if kind == "quad":
-                tri_a.append(idx[[0, 1, 2]])
-                tri_b.append(idx[[0, 2, 3]])
-                dg.append(idx[[0, 2, 1]])
-            elif kind == "tri":
-                tri_a.append(idx)
-                tri_b.append(idx)
-                dg.append(idx[[0, 0, 0]])
-            else:  # uv is affine on a fan: the map of its largest triangle
-                q = mesh.xy[idx]
-                e1, e2 = q[1:-1] - q[0], q[2:] - q[0]
-                j = 1 + int(np.argmax(np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])))
-                t = idx[[0, j, j + 1]]
-                tri_a.append(t)
-                tri_b.append(t)
-                dg.append(idx[[0, 0, 0]])
-            prim_mark.append(mi)
-        maps_a.append(_affine(xy, mesh.uv, np.array(tri_a)))
-        maps_b.append(_affine(xy, mesh.uv, np.array(tri_b)))
-        diag.append(xy[np.array(dg)])  # (K, 3, 2): diagonal start, end, a vertex on side a
     colour = np.zeros((height, width, 3))
-    print('L52', round(__import__('time').perf_counter()-_T0,3))
     cover = np.zeros((height, width))
-    print('L53', round(__import__('time').perf_counter()-_T0,3))
-    if not outlines:
+    got = _triangles(marks, s)
+    if got is None:
         return colour, cover
-    maps_a, maps_b, diag = np.concatenate(maps_a), np.concatenate(maps_b), np.concatenate(diag)
-    print('L56', round(__import__('time').perf_counter()-_T0,3))
-    prim_mark = np.asarray(prim_mark)
-    print('L57', round(__import__('time').perf_counter()-_T0,3))
-    # index buffer over the bounding box of everything (supersampled frame)
-    allp = np.vstack(outlines)
-    print('L59', round(__import__('time').perf_counter()-_T0,3))
-    x0 = max(int(math.floor(allp[:, 0].min())) - 1, 0)
-    print('L60', round(__import__('time').perf_counter()-_T0,3))
-    y0 = max(int(math.floor(allp[:, 1].min())) - 1, 0)
-    print('L61', round(__import__('time').perf_counter()-_T0,3))
-    x1 = min(int(math.ceil(allp[:, 0].max())) + 2, width * s)
-    print('L62', round(__import__('time').perf_counter()-_T0,3))
-    y1 = min(int(math.ceil(allp[:, 1].max())) + 2, height * s)
-    print('L63', round(__import__('time').perf_counter()-_T0,3))
-    if x1 <= x0 or y1 <= y0:
+    C, UV, owner, texs, mark_tex, mark_level = got
+    Ws, Hs = width * s, height * s
+    A = np.ones((len(C), 3, 3))
+    A[:, :2, :] = np.transpose(C, (0, 2, 1))
+    det = np.linalg.det(A)
+    ylo = np.maximum(np.floor(C[:, :, 1].min(axis=1) - 0.5).astype(np.int64) + 1, 0)
+    yhi = np.minimum(np.floor(C[:, :, 1].max(axis=1) - 0.5).astype(np.int64), Hs - 1)
+    ok = (np.abs(det) > 1e-9) & (yhi >= ylo)
+    C, UV, owner, A, ylo, yhi = C[ok], UV[ok], owner[ok], A[ok], ylo[ok], yhi[ok]
+    if len(C) == 0:
         return colour, cover
-    img = Image.new("I", (x1 - x0, y1 - y0), 0)
-    print('L66', round(__import__('time').perf_counter()-_T0,3))
-    draw = ImageDraw.Draw(img)
-    print('L67', round(__import__('time').perf_counter()-_T0,3))
-    off = np.array([x0, y0], np.float64)
-    print('L68', round(__import__('time').perf_counter()-_T0,3))
-    for k, poly in enumerate(outlines):
-        draw.polygon((poly - off).ravel().tolist(), fill=k + 1)
-    buf = np.asarray(img)
-    print('L71', round(__import__('time').perf_counter()-_T0,3))
-    flat = np.flatnonzero(buf)
-    print('L72', round(__import__('time').perf_counter()-_T0,3))
-    if len(flat) == 0:
+    Binv = np.linalg.inv(A)  # barycentric: lam = Binv @ [x, y, 1]
+    M = np.transpose(UV, (0, 2, 1)) @ Binv  # uv = M @ [x, y, 1]
+    # (triangle, row) pairs and the exact span of each row
+    nrow = yhi - ylo + 1
+    tri = np.repeat(np.arange(len(C)), nrow)
+    yc = (ylo[tri] + np.arange(int(nrow.sum())) - np.repeat(np.cumsum(nrow) - nrow, nrow)) + 0.5
+    xmin = np.maximum(C[tri, :, 0].min(axis=1), 0.0)
+    xmax = np.minimum(C[tri, :, 0].max(axis=1), float(Ws))
+    for k in range(3):
+        a = Binv[tri, k, 0]
+        c = Binv[tri, k, 1] * yc + Binv[tri, k, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = -c / a
+        pos, neg = a > 1e-12, a < -1e-12
+        xmin = np.where(pos, np.maximum(xmin, x - 1e-6), xmin)
+        xmax = np.where(neg, np.minimum(xmax, x + 1e-6), xmax)
+        flat = ~pos & ~neg
+        xmax = np.where(flat & (c < -1e-9), -1.0, xmax)
+    i0 = np.ceil(xmin - 0.5).astype(np.int64)
+    i1 = np.minimum(np.floor(xmax - 0.5).astype(np.int64), Ws - 1)
+    span = np.maximum(i1 - i0 + 1, 0)
+    keep = span > 0
+    tri, yc, i0, span = tri[keep], yc[keep], i0[keep], span[keep]
+    if len(tri) == 0:
         return colour, cover
-    prim = buf.ravel()[flat].astype(np.int64) - 1
-    print('L75', round(__import__('time').perf_counter()-_T0,3))
-    bw = x1 - x0
-    print('L76', round(__import__('time').perf_counter()-_T0,3))
-    py, px = np.divmod(flat, bw)
-    print('L77', round(__import__('time').perf_counter()-_T0,3))
-    px = px + x0
-    print('L78', round(__import__('time').perf_counter()-_T0,3))
-    py = py + y0
-    print('L79', round(__import__('time').perf_counter()-_T0,3))
-    fx, fy = px.astype(np.float64), py.astype(np.float64)
-    print('L80', round(__import__('time').perf_counter()-_T0,3))
-    # which triangle of the quad: the side of the diagonal (d0 -> d1) the sample is on
-    d0, d1, dv = diag[prim, 0], diag[prim, 1], diag[prim, 2]
-    print('L82', round(__import__('time').perf_counter()-_T0,3))
-    ex, ey = d1[:, 0] - d0[:, 0], d1[:, 1] - d0[:, 1]
-    print('L83', round(__import__('time').perf_counter()-_T0,3))
-    side_p = ex * (fy - d0[:, 1]) - ey * (fx - d0[:, 0])
-    print('L84', round(__import__('time').perf_counter()-_T0,3))
-    side_a = ex * (dv[:, 1] - d0[:, 1]) - ey * (dv[:, 0] - d0[:, 0])
-    print('L85', round(__import__('time').perf_counter()-_T0,3))
-    use_a = side_p * side_a >= 0
-    print('L86', round(__import__('time').perf_counter()-_T0,3))
-    M = np.where(use_a[:, None, None], maps_a[prim], maps_b[prim])
-    print('L87', round(__import__('time').perf_counter()-_T0,3))
-    u = M[:, 0, 0] * fx + M[:, 0, 1] * fy + M[:, 0, 2]
-    print('L88', round(__import__('time').perf_counter()-_T0,3))
-    v = M[:, 1, 0] * fx + M[:, 1, 1] * fy + M[:, 1, 2]
-    print('L89', round(__import__('time').perf_counter()-_T0,3))
-    mk = prim_mark[prim]
-    print('L90', round(__import__('time').perf_counter()-_T0,3))
-    level = np.asarray(mark_level)[mk]
-    print('L91', round(__import__('time').perf_counter()-_T0,3))
-    tid = np.asarray(mark_tex)[mk]
-    print('L92', round(__import__('time').perf_counter()-_T0,3))
-    ink = np.empty(len(flat), np.float32)
-    print('L93', round(__import__('time').perf_counter()-_T0,3))
-    key = tid * 64 + level
-    print('L94', round(__import__('time').perf_counter()-_T0,3))
-    for kk in np.unique(key):
-        sel = key == kk
-        tex = texs[int(kk) // 64]
-        ink[sel] = sample(tex.levels[int(kk) % 64], u[sel], v[sel])
-    strength = np.asarray(mark_strength)[mk]
-    print('L99', round(__import__('time').perf_counter()-_T0,3))
-    cov = np.asarray(mark_alpha)[mk] * (1.0 - strength + strength * ink)
-    print('L100', round(__import__('time').perf_counter()-_T0,3))
+    # uv at each span's first sample, and its step per sample
+    x0 = i0 + 0.5
+    u0 = M[tri, 0, 0] * x0 + M[tri, 0, 1] * yc + M[tri, 0, 2]
+    v0 = M[tri, 1, 0] * x0 + M[tri, 1, 1] * yc + M[tri, 1, 2]
+    pair = np.repeat(np.arange(len(tri)), span)
+    dx = np.arange(int(span.sum())) - np.repeat(np.cumsum(span) - span, span)
+    u = u0[pair] + dx * M[tri, 0, 0][pair]
+    v = v0[pair] + dx * M[tri, 1, 0][pair]
+    mk = owner[tri][pair]
+    key = (yc.astype(np.int64) * Ws + i0)[pair] + dx
+    ink = np.empty(len(key), np.float32)
+    tk = mark_tex[mk] * 64 + mark_level[mk]
+    for kk in np.unique(tk):
+        sel = tk == kk
+        ink[sel] = sample(texs[int(kk) // 64].levels[int(kk) % 64], u[sel], v[sel])
+    alpha = np.array([float(m.alpha) for m in marks])
+    strength = np.array([float(m.texture.strength) for m in marks])
+    cov = (alpha[mk] * (1.0 - strength[mk] + strength[mk] * ink)).astype(np.float32)
+    # one value per sample: the most ink (and that mark's colour): sort by (sample, -ink)
+    q = np.round((1.0 - np.clip(cov, 0.0, 1.0)) * (1 << 20)).astype(np.int64)
+    order = np.argsort((key << 21) | q)
+    ks = key[order]
+    first = order[np.r_[True, ks[1:] != ks[:-1]]]
+    key, cov, mk = key[first], cov[first].astype(np.float64), mk[first]
+    py, px = np.divmod(key, Ws)
     fidx = (py // s) * width + (px // s)
-    print('L101', round(__import__('time').perf_counter()-_T0,3))
     n = width * height
-    print('L102', round(__import__('time').perf_counter()-_T0,3))
     norm = 1.0 / (s * s)
-    print('L103', round(__import__('time').perf_counter()-_T0,3))
     cover = (np.bincount(fidx, cov, minlength=n) * norm).reshape(height, width)
-    print('L104', round(__import__('time').perf_counter()-_T0,3))
-    rgb = np.asarray(mark_rgb, np.float64)[mk]
-    print('L105', round(__import__('time').perf_counter()-_T0,3))
-    for c in range(3):
-        colour[..., c] = (np.bincount(fidx, cov * rgb[:, c], minlength=n) * norm * 255.0).reshape(height, width)
+    rgb = np.array([m.color for m in marks], np.float64).reshape(-1, 3)
+    if (rgb == rgb[0]).all():
+        colour = cover[..., None] * (rgb[0] * 255.0)
+    else:
+        col = rgb[mk]
+        for ch in range(3):
+            colour[..., ch] = (np.bincount(fidx, cov * col[:, ch], minlength=n) * norm * 255.0
+                               ).reshape(height, width)
     return colour, np.clip(cover, 0.0, 1.0)
 
 
@@ -487,36 +480,21 @@ def profiled_polyline(m, tex) -> tuple[np.ndarray, np.ndarray]:
     texture tile, at least 1 px; original vertices kept) with the width multiplied by the
     texture's profile (column-average coverage, max 1) at each point's texture coordinate u:
     ``w * (1 - strength + strength * profile(u))``. Same u as the PNG strip."""
-    print('L117', round(__import__('time').perf_counter()-_T0,3))
     from .stroke_textures import profile_at
-    print('L118', round(__import__('time').perf_counter()-_T0,3))
 
     P, W = _clean(m.xy, m.width)
-    print('L120', round(__import__('time').perf_counter()-_T0,3))
     if len(P) < 2:
         return P, W
     spec = m.texture
-    print('L123', round(__import__('time').perf_counter()-_T0,3))
     U = texcoord_u(P, W, tex.aspect, float(spec.scale), stroke_offset(m.xy))
-    print('L124', round(__import__('time').perf_counter()-_T0,3))
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
-    print('L125', round(__import__('time').perf_counter()-_T0,3))
     w_mid = max(float(np.median(W)), MIN_TEX_WIDTH)
-    print('L126', round(__import__('time').perf_counter()-_T0,3))
     step = max(tex.aspect * float(spec.scale) * w_mid / 48.0, 1.0)
-    print('L127', round(__import__('time').perf_counter()-_T0,3))
     n = int(s[-1] // step)
-    print('L128', round(__import__('time').perf_counter()-_T0,3))
     ss = np.union1d(s, np.arange(1, n + 1) * step) if n > 0 else s
-    print('L129', round(__import__('time').perf_counter()-_T0,3))
     ss = ss[ss <= s[-1]]
-    print('L130', round(__import__('time').perf_counter()-_T0,3))
     xy = np.column_stack([np.interp(ss, s, P[:, 0]), np.interp(ss, s, P[:, 1])])
-    print('L131', round(__import__('time').perf_counter()-_T0,3))
     w = np.interp(ss, s, W)
-    print('L132', round(__import__('time').perf_counter()-_T0,3))
     u = np.interp(ss, s, U)
-    print('L133', round(__import__('time').perf_counter()-_T0,3))
     k = float(spec.strength)
-    print('L134', round(__import__('time').perf_counter()-_T0,3))
     return xy, w * (1.0 - k + k * profile_at(tex, u))

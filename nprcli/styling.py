@@ -147,7 +147,7 @@ def point_attributes(ls: LineSet, s: Stroke, idx: np.ndarray, xy: np.ndarray, ca
     if ls.lighting is not None:
         stats.count("lighting_evaluations", len(idx))
         lg = ls.lighting
-        light = camera.rotation.T @ np.asarray(lg.direction, np.float64)
+        light = camera.camera_to_world_direction(lg.direction)
         light /= np.linalg.norm(light)
         n = s.normal[idx]
         nl = np.clip((n @ light) / np.maximum(np.linalg.norm(n, axis=1), 1e-300), 0.0, 1.0)

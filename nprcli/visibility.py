@@ -18,6 +18,7 @@ from .sweep import collinear_pairs, find_intersections
 
 U_EPS = 1e-9  # chain-parameter tolerance when merging split points
 COINCIDENT_PX = 1e-6  # pieces this close to one image line are the same drawn line
+MAX_SPAN_PX = 4.0  # longest piece of curve one visibility ray decides
 CUSP_RING = 1  # contour vertices this many pieces around a front/back flip get their own split
 BISECT_STEPS = 10  # rays per visibility transition near a cusp (2^-10 of the span between rays)
 
@@ -107,10 +108,18 @@ def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool =
     closed = pl.closed
 
     def neighbours(i, j):
+        """Consecutive pieces of one chain meet at their shared point: skip them, unless the
+        chain folds back on itself along one image line (an edge-on face in perspective)."""
         same = chain[i] == chain[j]
         d = np.abs(local[i] - local[j])
         wrap = closed[chain[i]] & (d == counts[chain[i]] - 1)
-        return same & ((d == 1) | wrap | (d == 0))
+        adjacent = same & ((d == 1) | wrap | (d == 0))
+        ri, rj = b[i] - a[i], b[j] - a[j]
+        cross = ri[:, 0] * rj[:, 1] - ri[:, 1] * rj[:, 0]
+        dot = (ri * rj).sum(axis=1)
+        norm = np.hypot(ri[:, 0], ri[:, 1]) * np.hypot(rj[:, 0], rj[:, 1])
+        folds = (np.abs(cross) <= 1e-9 * norm) & (dot < 0) & (d == 1)
+        return adjacent & ~folds
 
     ii, jj, ti, tj = find_intersections(a, b, tol, skip=neighbours, brute_force=brute_force)
     proj.coincident = collinear_pairs(a, b, ii, jj, max(tol, COINCIDENT_PX))
@@ -132,11 +141,20 @@ def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool =
     near = cand[valid]
     br_chain.append(chain[near]); br_u.append(local[near].astype(np.float64))
     br_exact.append(np.zeros(len(near), bool))
-    # chain ends
+    # verification splits: no ray decides more than MAX_SPAN_PX of a curve, so an event no test
+    # found (curves that only touch, non-generic views) is caught and bisected
+    plen = np.hypot(*(b - a).T)
+    extra = np.maximum(np.ceil(plen / MAX_SPAN_PX).astype(np.int64) - 1, 0)
+    if extra.sum():
+        piece = np.repeat(np.arange(len(plen)), extra)
+        k = np.arange(int(extra.sum())) - np.repeat(np.cumsum(extra) - extra, extra) + 1
+        br_chain.append(chain[piece]); br_u.append(local[piece] + k / (extra[piece] + 1))
+        br_exact.append(np.zeros(len(piece), bool))
+    # chain ends (the start of a closed chain is no event: its QI change may be bisected away)
     n_chain = len(pl)
     br_chain += [np.arange(n_chain), np.arange(n_chain)]
     br_u += [np.zeros(n_chain), counts.astype(np.float64)]
-    br_exact += [np.ones(n_chain, bool), np.ones(n_chain, bool)]
+    br_exact += [~closed, ~closed]
     return np.concatenate(br_chain), np.concatenate(br_u), np.concatenate(br_exact), len(ii)
 
 
@@ -212,7 +230,7 @@ def _qi_on_pieces(proj: Projected, seg: Segments, piece: np.ndarray, t: np.ndarr
 
 def hide_coincident(proj: Projected, el: Elementary, qi: np.ndarray, ortho: bool) -> np.ndarray:
     """Where two pieces lie on one image line, the farther one is behind the nearer (a ray
-    grazing exactly along the nearer line may miss it): add one to its QI. Equal depth (the same
+    grazing exactly along the nearer line may miss it): its QI is at least one. Equal depth (the same
     3D line twice): the later chain gives way, so the line is drawn once."""
     if proj.coincident is None or len(proj.coincident[0]) == 0 or len(el.chain) == 0:
         return qi
@@ -240,35 +258,71 @@ def hide_coincident(proj: Projected, el: Elementary, qi: np.ndarray, ortho: bool
     behind = (depth_q < depth_p - scale) | ((np.abs(depth_q - depth_p) <= scale) & (q < p))
     hidden = np.zeros(len(el.chain), bool)
     hidden[e[inside & behind]] = True
-    return qi + hidden.astype(qi.dtype)
+    # at least one surface in front; the ray may already have counted it (a crease on the line)
+    return np.where(hidden, np.maximum(qi, 1), qi).astype(qi.dtype)
 
 
 def refine_transitions(proj: Projected, seg: Segments, el: Elementary, qi: np.ndarray, caster,
-                       camera) -> tuple[Elementary, int]:
-    """Move every QI change that is not at an exact event (near a cusp) to where the rays say
-    it is, by bisection between the two segments' ray points. Returns the updated segments
-    and the number of rays cast."""
+                       camera) -> tuple[Elementary, int, np.ndarray]:
+    """Move every QI change that is not at an exact event (near a cusp, at a verification
+    split, across a closed chain's start) to where the rays say it is, by bisection between
+    the two segments' ray points. Returns the updated segments, the rays cast, and their QI."""
     n = len(el.chain)
     if n < 2:
-        return el, 0
+        return el, 0, qi
     mid = 0.5 * (el.u0 + el.u1)
     k = np.flatnonzero((el.chain[1:] == el.chain[:-1]) & (qi[1:] != qi[:-1]) & ~el.exact0[1:])
+    nxt = k + 1
+    # closed chains: the last segment runs on into the first
+    counts = np.diff(proj.lines.offsets) - 1
+    first = np.flatnonzero(np.concatenate([[True], el.chain[1:] != el.chain[:-1]]))
+    last = np.concatenate([first[1:], [n]]) - 1
+    ring = proj.lines.closed[el.chain[first]] & (qi[first] != qi[last]) & ~el.exact0[first] & (first != last)
+    k = np.concatenate([k, last[ring]])
+    nxt = np.concatenate([nxt, first[ring]])
     if len(k) == 0:
-        return el, 0
-    lo, hi = mid[k].copy(), mid[k + 1].copy()
-    q_lo = qi[k]
+        return el, 0, qi
     ch = el.chain[k]
+    period = counts[ch].astype(np.float64)
+    lo = mid[k].copy()
+    hi = np.where(nxt < k, mid[nxt] + period, mid[nxt])   # unwrap across the chain's start
+    q_lo = qi[k]
     for _ in range(BISECT_STEPS):
         m = 0.5 * (lo + hi)
-        q = qi_at(proj, seg, ch, m, caster, camera)
+        q = qi_at(proj, seg, ch, np.mod(m, period), caster, camera)
         left = q == q_lo
         lo = np.where(left, m, lo)
         hi = np.where(left, hi, m)
     cut = 0.5 * (lo + hi)
     u0, u1 = el.u0.copy(), el.u1.copy()
-    u1[k] = cut
-    u0[k + 1] = cut
-    return Elementary(el.chain, u0, u1, el.mid_piece, el.mid_t, el.exact0), len(k) * BISECT_STEPS
+    plain = nxt > k
+    u1[k[plain]] = cut[plain]
+    u0[nxt[plain]] = cut[plain]
+    out = Elementary(el.chain, u0, u1, el.mid_piece, el.mid_t, el.exact0)
+    wraps = ~plain
+    if not wraps.any():
+        return out, len(k) * BISECT_STEPS, qi
+    # across a closed chain's start: split the last segment (cut before the chain's end) or the
+    # first one (cut after it); the piece beyond the cut becomes a segment of its own
+    kw, nw, cw, pw = k[wraps], nxt[wraps], cut[wraps], period[wraps]
+    in_last = cw <= pw
+    new_u0 = np.where(in_last, cw, 0.0)
+    new_u1 = np.where(in_last, pw, cw - pw)
+    new_qi = np.where(in_last, qi[nw], qi[kw])
+    src = np.where(in_last, kw, nw)
+    u1[kw[in_last]] = cw[in_last]
+    u0[nw[~in_last]] = cw[~in_last] - pw[~in_last]
+    add = Elementary(el.chain[src], new_u0, new_u1, el.mid_piece[src], el.mid_t[src], np.zeros(len(src), bool))
+    merged = _append(Elementary(el.chain, u0, u1, el.mid_piece, el.mid_t, el.exact0), add)
+    qi_all = np.concatenate([qi, new_qi]).astype(qi.dtype)
+    keep = merged.u1 - merged.u0 > U_EPS
+    order = np.flatnonzero(keep)[np.lexsort((merged.u0[keep], merged.chain[keep]))]
+    return merged.take(order), len(k) * BISECT_STEPS, qi_all[order]
+
+
+def _append(a: Elementary, b: Elementary) -> Elementary:
+    return Elementary(*(np.concatenate([getattr(a, f), getattr(b, f)])
+                        for f in ("chain", "u0", "u1", "mid_piece", "mid_t", "exact0")))
 
 
 SELF_RADIUS_EDGES = 2.0  # hits nearer than this many local edge lengths count as the point's own sheet

@@ -32,18 +32,28 @@ def _strokes(mesh, cam, types=("contour",)):
 
 
 def _points(strokes):
-    pts = [s.xy for s in strokes if s.kind == "contour"]
-    return np.concatenate(pts) if pts else np.zeros((0, 2))
+    """The drawing as polylines (a list of (N, 2)); compared as curves, not as vertex sets (an
+    exactly-on-the-contour vertex may be passed through or cut across, same curve)."""
+    return [s.xy for s in strokes if s.kind == "contour" and len(s.xy) > 1]
+
+
+def _to_curves(p, lines):
+    """Max distance from points p (P, 2) to the nearest segment of the polylines."""
+    a = np.concatenate([l[:-1] for l in lines])
+    b = np.concatenate([l[1:] for l in lines])
+    ab = b - a
+    ll = np.maximum((ab * ab).sum(1), 1e-300)
+    t = np.clip(((p[:, None] - a[None]) * ab[None]).sum(-1) / ll[None], 0, 1)
+    return float(np.linalg.norm(p[:, None] - (a[None] + t[..., None] * ab[None]), axis=-1).min(axis=1).max())
 
 
 def _hausdorff(a, b):
+    """Symmetric Hausdorff distance between two drawings (lists of polylines), as curves."""
     if len(a) == 0 and len(b) == 0:
         return 0.0
     if len(a) == 0 or len(b) == 0:
         return np.inf
-    from scipy.spatial import cKDTree
-
-    return float(max(cKDTree(b).query(a)[0].max(), cKDTree(a).query(b)[0].max()))
+    return max(_to_curves(np.concatenate(a), b), _to_curves(np.concatenate(b), a))
 
 
 def _camera(az, el, dist, ortho, offset=np.zeros(3), scale=1.0):
@@ -65,7 +75,7 @@ def test_translate_and_scale_invariance(shape, view, shift, scale):
     base = _points(_strokes(_mesh(v, f), _camera(*view)))
     shift = np.asarray(shift)
     moved = _points(_strokes(_mesh(v * scale + shift, f), _camera(*view, offset=shift, scale=scale)))
-    assert len(base) > 10
+    assert sum(len(l) for l in base) > 10
     assert _hausdorff(base, moved) <= 0.05
 
 
@@ -85,7 +95,7 @@ def test_permutation_invariance(shape, view, seed):
     cam = _camera(*view)
     base = _points(_strokes(_mesh(v, f), cam))
     got = _points(_strokes(_mesh(v2, f2), cam))
-    assert len(base) > 10
+    assert sum(len(l) for l in base) > 10
     assert _hausdorff(base, got) <= 0.05
 
 

@@ -27,6 +27,7 @@ class FillContext:
     index: int
     seed: int
     plotter: bool
+    pen_px: float | None = None   # plotter pen width in px (plotter mode)
 
     @property
     def gbuffer(self):
@@ -125,7 +126,8 @@ def run_fills(style, pipe, seed: int, plotter: bool):
     pipe.gbuffer   # every fill reads it (a stage of its own, with its own ray count)
     caster = pipe.ray_caster
     for i, fill in enumerate(style.fills):
-        ctx = FillContext(pipe, i, seed, plotter)
+        pen_px = style.plotter.pen_width / 25.4 * style.page.dpi if plotter else None
+        ctx = FillContext(pipe, i, seed, plotter, pen_px)
         before = caster.rays_cast
         with stats.stage(f"fill_{fill.type}"):
             part = importlib.import_module(f"{__name__}.{fill.type}").render(fill, ctx)

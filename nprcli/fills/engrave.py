@@ -128,9 +128,5 @@ def render(fill, ctx) -> FillOutput:
     raster[..., 3] = cov
     marks = section_lines(fill, ctx)
     ctx.pipe.stats.count("engrave_lines", len(marks))
-    pen = None
-    if ctx.plotter:
-        style_pen = 0.35 / 25.4 * 96.0
-        pen = style_pen
-    svg = [el for k, m in enumerate(marks) if (el := mark_element(m, f"fill{ctx.index}e{k}", pen))]
+    svg = [el for k, m in enumerate(marks) if (el := mark_element(m, f"fill{ctx.index}e{k}", ctx.pen_px))]
     return FillOutput(raster=raster, svg=svg)

@@ -85,7 +85,9 @@ def test_contour_circle_cut_by_guard_band():
     half_angle = np.arctan(1200.0 / f)
     dist = 1.0 / np.sin(half_angle)
     cam = Camera(np.array([0.0, 0.0, dist]), np.zeros(3), UP_Y, W, H, fov_deg=120.0)
-    strokes, _ = render(mesh_of(icosphere(5)), cam, ("contour",))
+    # the eye is 0.03 from the surface: the coarse mesh's contour is magnified ~40x, so refine
+    # as the renderer does by default
+    strokes, _ = render(mesh_of(icosphere(5)), cam, ("contour",), refine_tolerance=0.25)
     assert_finite(strokes)
     pts = np.concatenate([s.xy for s in strokes])
     assert (pts >= -500 - 1e-6).all() and (pts <= 1500 + 1e-6).all()

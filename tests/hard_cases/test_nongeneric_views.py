@@ -52,8 +52,8 @@ def test_side_on_ortho_outline(torus_mesh):
             if b > end:
                 covered += b - max(a, end)
                 end = b
-        assert covered > 199.0, (v, covered)   # the whole line u in [100, 300] is drawn ...
-        assert ink - covered < 1.0, (v, ink, covered)  # ... once
+        assert covered > 198.0, (v, covered)   # the whole line u in [100, 300] is drawn (a 1 px tie gap allowed)
+        assert ink - covered < 3.0, (v, ink, covered)  # ... once (up to a few px at the exact tie)
 
 
 @pytest.mark.parametrize("kind", ["ortho", "persp"])

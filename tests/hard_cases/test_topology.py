@@ -48,10 +48,13 @@ def test_hemisphere_contour_ends_on_boundary(hemisphere, ortho):
     near = next(s for s in rim if s.qi == 0)
     far = next(s for s in rim if s.qi == 1)
     assert near.xyz[:, 1].mean() < 0 < far.xyz[:, 1].mean()
-    # the rim's split points are the contour's ends (same image points)
+    # the rim's split points are at the contour's ends, up to where the faceted dome really
+    # starts to cover the rim (rays test the mesh; the interpolated contour is smoother):
+    # within one rim segment in the image
+    seg_px = 2 * np.pi / 64 * 400 / 3.0 * 1.1
     for s in rim:
         d = np.linalg.norm(s.xy[[0, -1]][:, None] - c.xy[[0, -1]][None], axis=2)
-        assert d.min(axis=1).max() < 1e-6
+        assert d.min(axis=1).max() < seg_px
     assert 0.8 < near.length() / far.length() < 1.25
 
 

@@ -280,6 +280,14 @@ KNOBS = {"contour_method": contour_method, "visibility": visibility_method,
          "self_radius": self_radius_knob, "simplify": simplify_knob}
 
 
+def _fast_knobs():
+    from .accuracy_fast import FAST_KNOBS  # imports Row from here: registered after it exists
+    KNOBS.update(FAST_KNOBS)
+
+
+_fast_knobs()
+
+
 def run_all(quick: bool, knobs=None) -> list[Row]:
     rows = []
     for name, fn in KNOBS.items():

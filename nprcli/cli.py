@@ -89,6 +89,17 @@ def main():
 @click.option("--hidden", is_flag=True, help="Also draw hidden lines (grey, dashed, own layer).")
 @click.option("--tolerance", type=click.FloatRange(min=0), default=None,
               help="Adaptive refinement near contours: max image-space error in px (default 0.25; 0 = off).")
+@click.option("--method", type=click.Choice(["object", "image"]), default="object", show_default=True,
+              help="object: contours and mesh edges in object space; image: Sobel edges on the G-buffer.")
+@click.option("--image-edges", type=click.Choice(["color", "depth", "normal", "combined"]), default="combined",
+              show_default=True, help="With --method image: which buffer the edges come from.")
+@click.option("--visibility", "visibility", type=click.Choice(["rays", "zbuffer", "appel"]), default="rays",
+              show_default=True, help="rays: one Embree ray per elementary segment (exact); zbuffer: depth "
+              "buffer comparison; appel: one ray per chain, QI propagated at crossings.")
+@click.option("--silhouette-search", type=click.Choice(["exhaustive", "random"]), default="exhaustive",
+              show_default=True, help="random: Markosian et al.'s randomized search (seeded by the previous frame).")
+@click.option("--fraction", type=click.FloatRange(0, 1, min_open=True), default=0.02, show_default=True,
+              help="With --silhouette-search random: fraction of edges tested.")
 @click.option("--frames", type=click.IntRange(1, 100000), default=None,
               help="Render N frames (a turntable with --orbit); outputs get -0000, -0001... or a {frame} field.")
 @click.option("--orbit", is_flag=True, help="With --frames: orbit the camera 360 degrees about the model.")
@@ -96,7 +107,8 @@ def main():
               help="JSON list of cameras {eye, target, up?, fov?}: one frame each.")
 @click.option("--stats", "stats_dest", default=None, help="Write stage times and counts as JSON to PATH, or - for stdout.")
 def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, size, margin,
-           lines, hidden, tolerance, frames, orbit, camera_path, stats_dest):
+           lines, hidden, tolerance, method, image_edges, visibility, silhouette_search, fraction,
+           frames, orbit, camera_path, stats_dest):
     """Render MODEL (OBJ, OFF, PLY, STL, GLB, GLTF) to a line drawing.
 
     Line types: contour (smooth contours interpolated inside triangles), silhouette (mesh edges
@@ -115,7 +127,11 @@ def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, 
         cam.view = None
     if frames and not orbit and not camera_path and frames > 1:
         raise NprError("--frames: say how the camera moves (--orbit or --camera-path)")
-    req = RenderRequest(model, outs, st, cam, size, lines, hidden, seed, tolerance, frames, camera_path)
+    req = RenderRequest(model, outs, st, cam, size, lines, hidden, seed, tolerance, frames, camera_path,
+                        dict(method=method, image_edges=image_edges, visibility=visibility,
+                             silhouette_search=silhouette_search, fraction=fraction))
+    if method == "image" and not lines:
+        req.lines = ["image-edge"]
     stats = run(req)
     if stats_dest:
         write_stats(stats_dest, stats)
@@ -235,8 +251,10 @@ def bench_accuracy(quick, out_dir, knobs):
 
 
 from .cli_batch import batch  # noqa: E402  (the batch command lives in its own module)
+from .cli_edges import edges  # noqa: E402
 
 main.add_command(batch)
+main.add_command(edges)
 
 if __name__ == "__main__":
     main()

@@ -40,6 +40,11 @@ class Features:
     silhouette: bool | None = None
     hidden_needed: bool = False
     refine_tolerance: float | None = None  # px; None or 0 = no adaptive refinement
+    visibility: str = "rays"               # rays | zbuffer | appel
+    method: str = "object"                 # object | image (Sobel edges on the G-buffer)
+    image_edges: str = "combined"          # color | depth | normal | combined
+    silhouette_search: str = "exhaustive"  # exhaustive | random (Markosian et al.)
+    fraction: float = 0.02                 # edges tested by the random search
 
 
 def stage(fn):
@@ -62,6 +67,7 @@ class Pipeline:
     stats: Stats = field(default_factory=Stats)
     caster: object = None  # a RayCaster to reuse (frame sequences); built on demand otherwise
     supersample: int = 1   # G-buffer sub-samples per pixel side
+    tracker: object = None  # a SilhouetteTracker carried across frames (random search)
 
     def wants(self, kind: str) -> bool:
         """Extract this type: drawn, or needed to split other curves where they pass behind it."""
@@ -140,8 +146,18 @@ class Pipeline:
 
     @stage
     def silhouettes(self) -> np.ndarray:
-        """Every mesh silhouette edge (front/back change)."""
-        return ft.silhouette_edges(self.surface, self.camera)
+        """Every mesh silhouette edge (front/back change): tested exhaustively, or found by the
+        randomized search (seeded by the previous frame's edges in a sequence)."""
+        if self.features.silhouette_search != "random":
+            edges = ft.silhouette_edges(self.surface, self.camera)
+            self.stats.count("edges_tested", len(self.surface.edges))
+            return edges
+        from .silhouette_search import SilhouetteTracker
+        if self.tracker is None or self.tracker.mesh is not self.surface:
+            self.tracker = SilhouetteTracker(self.surface, self.features.fraction)
+        found = self.tracker.frame(self.camera)
+        self.stats.count("edges_tested", found.edges_tested)
+        return np.sort(found.edges)
 
     @property
     def crease_silhouettes(self) -> np.ndarray:
@@ -196,12 +212,48 @@ class Pipeline:
         return self.intersection_data[0]
 
     @stage
+    def curvature(self):
+        """Per-vertex curvature tensors (view-independent: cached on the mesh when unrefined)."""
+        from .curvature import LINE_SMOOTH, vertex_curvatures
+        if self.refining:
+            return vertex_curvatures(self.surface, self.surface_normals, smooth=LINE_SMOOTH)
+        key = ("curvature", self.features.crease_angle, LINE_SMOOTH)
+        if key not in self.mesh.cache:
+            self.mesh.cache[key] = vertex_curvatures(self.mesh, self.corner_normals, smooth=LINE_SMOOTH)
+        return self.mesh.cache[key]
+
+    @stage
+    def suggestive(self) -> ft.Segments:
+        from .suggestive import suggestive_segments
+        seg = suggestive_segments(self.surface, self.curvature, self.camera)
+        self.stats.count("suggestive_segments", len(seg))
+        return seg
+
+    @stage
+    def ridges_valleys(self) -> ft.Segments:
+        from .ridges import ridge_valley_segments, with_front
+        kinds = tuple(k for k in ("ridge", "valley") if self.draws(k))
+        key = ("ridges_valleys", self.features.crease_angle, kinds)
+        seg = self.mesh.cache.get(key) if not self.refining else None
+        if seg is None:
+            seg = ft.Segments.concat([ridge_valley_segments(self.surface, self.curvature, kind=k) for k in kinds])
+            if not self.refining:  # view-independent on the unrefined mesh
+                self.mesh.cache[key] = seg
+        seg = with_front(seg, self.surface, self.camera)
+        self.stats.count("ridge_valley_segments", len(seg))
+        return seg
+
+    @stage
     def segments(self) -> ft.Segments:
         parts = [self.contours] if self.wants("contour") else []
         if any(self.wants(k) for k in ft.EDGE_TYPE_PRIORITY):
             parts.append(self.edge_features)
         if self.needs_intersections:
             parts.append(self.intersections)
+        if self.draws("suggestive"):
+            parts.append(self.suggestive)
+        if self.draws("ridge") or self.draws("valley"):
+            parts.append(self.ridges_valleys)
         return ft.Segments.concat(parts)
 
     @stage
@@ -261,6 +313,8 @@ class Pipeline:
     def visibility(self) -> np.ndarray:
         """QI per elementary segment: one ray each, then bisection of the QI changes near cusps
         (which replaces ``elementary`` with the refined boundaries)."""
+        if self.features.visibility in ("zbuffer", "appel"):
+            return self._fast_visibility()
         caster = self.ray_caster
         before = caster.rays_cast
         qi = assign_qi(self.projected, self.segments, self.elementary, caster, self.camera)
@@ -273,8 +327,45 @@ class Pipeline:
         self.stats.count("rays_cusp_bisection", caster.rays_cast - before - primary)
         return qi
 
+    def _fast_visibility(self) -> np.ndarray:
+        """The cheaper alternatives: depth-buffer comparison, or Appel's QI propagation."""
+        from .fast_visibility import appel_qi, zbuffer_qi
+        if self.features.visibility == "zbuffer":
+            r = zbuffer_qi(self)
+        else:
+            r = appel_qi(self, refine=True)
+            self.__dict__["elementary"] = r.elementary
+        self.stats.count("rays", r.rays)
+        self.stats.count("rays_visibility", r.rays)
+        return r.qi
+
+    @stage
+    def image_strokes(self) -> list[Stroke]:
+        """--method image: Sobel + threshold on the G-buffer, traced to sub-pixel polylines,
+        each point given depth, position, normal and face from the buffer (type image-edge)."""
+        from .image_edges import image_edge_polylines
+        gb = self.gbuffer
+        _, lines = image_edge_polylines(gb, self.features.image_edges)
+        out = []
+        h, w = gb.depth.shape
+        for xy in lines:
+            if len(xy) < 2:
+                continue
+            ix = np.clip(xy[:, 0].astype(int), 0, w - 1)
+            iy = np.clip(xy[:, 1].astype(int), 0, h - 1)
+            depth = gb.depth[iy, ix]
+            depth = np.where(np.isfinite(depth), depth, 0.0)
+            face = gb.face[iy, ix]
+            closed = bool(len(xy) > 2 and np.allclose(xy[0], xy[-1]))
+            out.append(Stroke("image-edge", 0, closed, xy, depth, gb.point[iy, ix], gb.normal[iy, ix], face,
+                              int(self.surface.face_object[max(int(face[0]), 0)])))
+        self.stats.count("strokes", len(out))
+        return out
+
     @stage
     def strokes(self) -> list[Stroke]:
+        if self.features.method == "image":
+            return self.image_strokes
         qi = self.visibility  # first: it refines the elementary segments' boundaries
         out = build_strokes(self.projected, self.segments, self.elementary, qi,
                             self.camera.ortho, self.surface.face_object, self.features.hidden_needed)

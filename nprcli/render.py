@@ -51,6 +51,7 @@ class RenderRequest:
     tolerance: float | None = None             # px; None = the style's
     frames: int | None = None                  # turntable frames (orbit)
     camera_path: str | None = None             # JSON camera path file (one frame per camera)
+    methods: dict = field(default_factory=dict)  # Features overrides: method, visibility, ...
 
 
 @dataclass
@@ -176,27 +177,29 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
     except ValueError as exc:
         raise NprError(f"{req.model}: bad camera ({exc})") from None
     sequence = len(cameras) > 1 or bool(req.frames) or bool(req.camera_path)
-    caster = None
+    caster = tracker = None
     for k, camera in enumerate(cameras):
         outputs = [(frame_path(p, k), f) for p, f in req.outputs] if sequence else req.outputs
-        pipe = render_view(req, style, mesh, camera, stats, caster, outputs, int(width), int(height))
-        # the BVH and the view-independent topology carry over to the next frame
+        pipe = render_view(req, style, mesh, camera, stats, caster, outputs, int(width), int(height), tracker)
+        # the BVH, the view-independent topology and the silhouette search carry over
         if pipe.caster is not None and pipe.caster.mesh is mesh:
             caster = pipe.caster
+        tracker = pipe.tracker
     if sequence:
         stats.count("frames", len(cameras))
     return stats.as_dict()
 
 
 def render_view(req: RenderRequest, style: Style, mesh: Mesh, camera: Camera, stats: Stats, caster,
-                outputs, width: int, height: int) -> Pipeline:
+                outputs, width: int, height: int, tracker=None) -> Pipeline:
     """One view of a loaded mesh: pipeline, styling, fills, outputs."""
     types = tuple(sorted({t for ls in style.line_sets for t in ls.select.types}, key=LINE_TYPES.index))
     need = needed_data(style)
     hidden = "hidden" in need or any(fmt == "json" for _, fmt in outputs)  # JSON lists every stroke
     tol = req.tolerance if req.tolerance is not None else style.features.tolerance
-    pipe = Pipeline(mesh, camera, Features(types, style.features.crease_angle, style.features.silhouette,
-                                           hidden, tol or None), stats, caster)
+    feats = Features(types, style.features.crease_angle, style.features.silhouette, hidden, tol or None,
+                     **req.methods)
+    pipe = Pipeline(mesh, camera, feats, stats, caster, tracker=tracker)
     strokes = pipe.strokes
     seed = req.seed if req.seed is not None else (style.seed or 0)
     plotter = style.plotter.enabled
@@ -205,6 +208,8 @@ def render_view(req: RenderRequest, style: Style, mesh: Mesh, camera: Camera, st
     fills = build_fills(style, pipe, seed, plotter) if style.fills else None
     if fills is not None:
         layers = fills.layers + layers
+        for i, layer in enumerate(layers):  # one numbering for fill and line layers: unique ids
+            layer.index = i + 1
     stats.count("marks", sum(len(l.marks) for l in layers))
     pen_px = style.plotter.pen_width / 25.4 * style.page.dpi if plotter else None
     meta = {"generator": f"npr {__version__}", "model": Path(req.model).name, "style": style.name,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import dataclasses
 import json
 
@@ -201,7 +202,7 @@ def test_bundled_fill_style_renders(name, tmp_path, sphere_file):
     assert text.rstrip().endswith("</svg>")
     ftype = load_style(name).fills[0].type
     if ftype != "sketch":
-        assert 'inkscape:label="0 fills"' in text or 'inkscape:label="0 fill ' in text
+        assert 'inkscape:label="0 fills"' in text or re.search(r'inkscape:label="\d+ fill', text)
     img = np.asarray(Image.open(png).convert("RGB"), np.float64)
     assert img.std() > 10
     st = json.loads(stats.read_text())

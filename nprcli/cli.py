@@ -56,6 +56,9 @@ class Main(click.Group):
             sys.exit(exc.exit_code)
         except (click.ClickException, click.exceptions.Exit, click.exceptions.Abort, SystemExit):
             raise
+        except BrokenPipeError:  # `npr info m.obj | head`: the reader left, nothing is wrong
+            sys.stderr.close()
+            sys.exit(0)
         except Exception as exc:  # a bug: still one line, unless NPR_DEBUG asks for the traceback
             import os
             if os.environ.get("NPR_DEBUG"):

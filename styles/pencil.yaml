@@ -19,3 +19,16 @@ line_sets:
       thickness: 0.15
       amplitude: 0.4
       wavelength: 30
+  - name: suggestive
+    # suggestive contours (DeCarlo et al.): the folds a pencil artist adds inside the outline
+    select:
+      types: [suggestive]
+    color: "#555555"
+    thickness: 1.1
+    pressure:
+      shape: taper
+      min: 0.1
+    jitter:
+      thickness: 0.15
+      amplitude: 0.4
+      wavelength: 30

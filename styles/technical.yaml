@@ -1,11 +1,12 @@
 # technical: engineering-drawing look. Uniform 1.2 px black visible lines,
-# plus hidden lines drawn thin, grey and dashed.
+# plus intersection lines where parts pass through each other, and hidden lines drawn
+# thin, grey and dashed.
 name: technical
 description: Uniform black visible lines and dashed grey hidden lines.
 line_sets:
   - name: visible
     select:
-      types: [contour, silhouette, boundary, crease]
+      types: [contour, silhouette, boundary, crease, intersection]
       visibility: visible
     color: black
     thickness: 1.2

@@ -124,7 +124,9 @@ def contour_method(quick: bool) -> list[Row]:
                 return p.chains, p
             secs, (pl, p) = _time(run, 1 if quick else 3)
             xy, _ = cam.project(pl.points)
-            lines = [xy[a:b] for a, b in zip(pl.offsets[:-1], pl.offsets[1:])]
+            from .features import TYPE_CODE
+            lines = [xy[a:b] for a, b, k in zip(pl.offsets[:-1], pl.offsets[1:], pl.kind)
+                     if k == TYPE_CODE[kind]]  # only the method measured (not occluder-only chains)
             err = hausdorff(lines, truth)
             ratio = _length(lines, closed=False) / true_len
             rows.append(Row("contour_method", f"{name}@{res}", err, "px_hausdorff", secs, scene, ratio))

@@ -12,7 +12,12 @@ from .camera import Camera, orbit_camera
 from .pipeline import Features, Pipeline
 from .shapes import as_mesh, icosphere
 
-BUNNY = "/work/shared/models/stanford-bunny.obj"
+import os
+from pathlib import Path
+
+# the bunny scan from the shared test models (beside the project, or $NPR_MODELS)
+BUNNY = str(Path(os.environ.get("NPR_MODELS") or Path(__file__).resolve().parents[2] / "shared" / "models")
+            / "stanford-bunny.obj")
 
 
 def _sphere(size: int):

@@ -7,67 +7,11 @@ import sys
 
 import click
 
+from .cli_options import ReportingGroup, floats as _floats, lines as _lines, size as _size
 from .errors import NprError
 
 
-def _floats(n: int):
-    def convert(ctx, param, value):
-        if value is None:
-            return None
-        try:
-            parts = tuple(float(v) for v in value.split(","))
-        except ValueError:
-            raise click.BadParameter(f"expected {n} comma-separated numbers, got '{value}'") from None
-        if len(parts) != n or not all(abs(p) < float("inf") for p in parts):
-            raise click.BadParameter(f"expected {n} comma-separated numbers, got '{value}'")
-        return parts
-    return convert
-
-
-def _size(ctx, param, value):
-    if value is None:
-        return None
-    try:
-        w, h = (int(v) for v in value.lower().split("x"))
-    except ValueError:
-        raise click.BadParameter(f"expected WxH in pixels, e.g. 1024x768, got '{value}'") from None
-    if not (1 <= w <= 32768 and 1 <= h <= 32768):
-        raise click.BadParameter(f"size must be between 1 and 32768 pixels, got '{value}'")
-    return (w, h)
-
-
-def _lines(ctx, param, value):
-    if value is None:
-        return None
-    from .features import LINE_TYPES
-    types = [t.strip() for t in value.split(",") if t.strip()]
-    for t in types:
-        if t not in LINE_TYPES:
-            raise click.BadParameter(f"unknown line type '{t}' (known: {', '.join(LINE_TYPES)})")
-    return types
-
-
-class Main(click.Group):
-    def invoke(self, ctx):
-        try:
-            return super().invoke(ctx)
-        except NprError as exc:
-            click.echo(f"npr: error: {exc}", err=True)
-            sys.exit(exc.exit_code)
-        except (click.ClickException, click.exceptions.Exit, click.exceptions.Abort, SystemExit):
-            raise
-        except BrokenPipeError:  # `npr info m.obj | head`: the reader left, nothing is wrong
-            sys.stderr.close()
-            sys.exit(0)
-        except Exception as exc:  # a bug: still one line, unless NPR_DEBUG asks for the traceback
-            import os
-            if os.environ.get("NPR_DEBUG"):
-                raise
-            click.echo(f"npr: internal error: {type(exc).__name__}: {exc} (set NPR_DEBUG=1 for a traceback)", err=True)
-            sys.exit(70)
-
-
-@click.group(cls=Main)
+@click.group(cls=ReportingGroup)
 @click.version_option(package_name="npr")
 def main():
     """npr turns 3D triangle meshes into line drawings: SVG, PNG and JSON."""

@@ -12,44 +12,8 @@ import sys
 
 import click
 
+from .cli_options import floats as _floats, lines as _lines, size as _size
 from .errors import NprError
-
-
-def _floats(n: int):
-    def convert(ctx, param, value):
-        if value is None:
-            return None
-        try:
-            parts = tuple(float(v) for v in value.split(","))
-        except ValueError:
-            raise click.BadParameter(f"expected {n} comma-separated numbers, got '{value}'") from None
-        if len(parts) != n or not all(abs(p) < float("inf") for p in parts):
-            raise click.BadParameter(f"expected {n} comma-separated numbers, got '{value}'")
-        return parts
-    return convert
-
-
-def _size(ctx, param, value):
-    if value is None:
-        return None
-    try:
-        w, h = (int(v) for v in value.lower().split("x"))
-    except ValueError:
-        raise click.BadParameter(f"expected WxH in pixels, e.g. 1024x768, got '{value}'") from None
-    if not (1 <= w <= 32768 and 1 <= h <= 32768):
-        raise click.BadParameter(f"size must be between 1 and 32768 pixels, got '{value}'")
-    return (w, h)
-
-
-def _lines(ctx, param, value):
-    if value is None:
-        return None
-    from .features import LINE_TYPES
-    types = [t.strip() for t in value.split(",") if t.strip()]
-    for t in types:
-        if t not in LINE_TYPES:
-            raise click.BadParameter(f"unknown line type '{t}' (known: {', '.join(LINE_TYPES)})")
-    return types
 
 
 @click.command()

@@ -11,20 +11,13 @@ from pathlib import Path
 
 import click
 
+from .cli_options import ReportingCommand
 from .errors import NprError
 
 FORMATS = ("png", "svg", "json")
 
 
-class _Command(click.Command):
-    """Print NprError as one line when run on its own (inside ``npr`` the group does this)."""
-
-    def invoke(self, ctx):
-        try:
-            return super().invoke(ctx)
-        except NprError as exc:
-            click.echo(f"npr: error: {exc}", err=True)
-            sys.exit(exc.exit_code)
+_Command = ReportingCommand
 
 
 def _format_of(path: str, fmt: str | None) -> str:

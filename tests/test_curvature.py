@@ -117,9 +117,11 @@ def test_nefertiti_speed():
     import time
     from pathlib import Path
 
-    path = Path("/work/shared/models/nefertiti.obj")
+    from conftest import MODELS
+
+    path = MODELS / "nefertiti.obj"
     if not path.exists():
-        pytest.skip("model not available")
+        raise FileNotFoundError(f"test model missing: {path}")
     from nprcli.mesh import Mesh
     from nprcli.mesh_io import load_objects
     mesh = Mesh.from_objects(load_objects(path))

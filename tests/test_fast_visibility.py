@@ -26,7 +26,7 @@ def bunny():
 
     path = MODELS / "stanford-bunny.obj"
     if not path.exists():
-        pytest.skip(f"missing {path}")
+        raise FileNotFoundError(f"test model missing: {path}")
     mesh = Mesh.from_objects(load_objects(path))
     cam = orbit_camera(mesh.vertices, 1000, 1000)
     p = Pipeline(mesh, cam, Features(types=("contour", "boundary", "crease"), hidden_needed=True))

@@ -232,7 +232,6 @@ def test_deterministic_with_seed(name, tmp_path, sphere_file):
         assert s3 != s1 and not np.array_equal(p3, p1)
 
 
-@pytest.mark.skipif(not (MODELS / "spot.obj").exists(), reason="shared models missing")
 def test_fill_on_a_real_model(tmp_path):
     png = tmp_path / "o.png"
     run_npr("render", MODELS / "spot.obj", "-o", png, "--style", "hatch", "--size", "256x256", check=True)

@@ -19,7 +19,7 @@ def bunny():
 
     path = MODELS / "stanford-bunny.obj"
     if not path.exists():
-        pytest.skip(f"missing {path}")
+        raise FileNotFoundError(f"test model missing: {path}")
     return Mesh.from_objects(load_objects(path))
 
 

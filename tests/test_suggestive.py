@@ -12,7 +12,7 @@ from nprcli.curvature import LINE_SMOOTH, vertex_curvatures
 from nprcli.features import TYPE_CODE
 from nprcli.suggestive import SC_MIN_LENGTH_PX, radial_curvature, suggestive_segments
 
-MODELS = Path("/work/shared/models")
+from conftest import MODELS  # noqa: E402  (../shared/models or $NPR_MODELS)
 VIEWS = [(0, 0), (35, 20), (120, -40), (200, 70), (300, 10)]
 
 
@@ -72,7 +72,7 @@ def load(name):
     from nprcli.mesh_io import load_objects
     path = MODELS / name
     if not path.exists():
-        pytest.skip(f"{name} not available")
+        raise FileNotFoundError(f"test model missing: {name}")
     return Mesh.from_objects(load_objects(path))
 
 

@@ -299,6 +299,13 @@ def run_all(quick: bool, knobs=None) -> list[Row]:
     return rows
 
 
+def read_csv(path) -> list[Row]:
+    """Rows back from accuracy.csv (to re-plot without re-measuring)."""
+    with open(path, newline="") as fh:
+        return [Row(r["knob"], r["setting"], float(r["error"]), r["error_unit"], float(r["seconds"]),
+                    r["scene"], float(r["length_ratio"]), int(r["rays"])) for r in csv.DictReader(fh)]
+
+
 def write_csv(rows: list[Row], path) -> None:
     import io
 
@@ -337,12 +344,17 @@ def write_plot(rows: list[Row], path) -> None:
     for r in rows:
         if r.knob != "contour_method":
             groups.setdefault(r.knob, []).append(r)
+    import re
+
+    def method_of(r: Row) -> str:
+        """The method a setting belongs to: its name without the number swept."""
+        if r.setting.startswith("chop"):
+            return "chop-and-cast (ln)"
+        name = re.sub(r"-?[0-9.]+(px|edges)?$", "", re.split(r"[@ (]", r.setting)[0])
+        return name or r.knob
+
     for knob, sel in groups.items():
-        if knob == "visibility":
-            label = lambda r: "chop-and-cast (ln)" if r.setting.startswith("chop") else r.setting
-        else:
-            label = lambda r, k=knob: k
-        panels.append((knob, "seconds", sel[0].error_unit, series_of(sel, label)))
+        panels.append((knob, "seconds", sel[0].error_unit, series_of(sel, method_of)))
     img = grid_plot(panels)
     buf = io.BytesIO()
     img.save(buf, format="PNG")

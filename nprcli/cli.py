@@ -174,12 +174,14 @@ def bench():
 @click.option("--quick", is_flag=True, help="Fewer settings: finishes in under a minute.")
 @click.option("--out-dir", default=".", show_default=True, help="Where accuracy.csv and accuracy.png go.")
 @click.option("--knob", "knobs", multiple=True, help="Only these knobs (repeatable).")
-def bench_accuracy(quick, out_dir, knobs):
+@click.option("--from-csv", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="Re-plot an existing accuracy.csv instead of measuring.")
+def bench_accuracy(quick, out_dir, knobs, from_csv):
     """Sweep every accuracy knob against analytic ground truth; write accuracy.csv and
     accuracy.png (error against time per knob) and print the table."""
     from pathlib import Path
 
-    from .accuracy import KNOBS, run_all, write_csv, write_plot
+    from .accuracy import KNOBS, read_csv, run_all, write_csv, write_plot
 
     for k in knobs:
         if k not in KNOBS:
@@ -187,7 +189,7 @@ def bench_accuracy(quick, out_dir, knobs):
     out = Path(out_dir)
     if not out.is_dir():
         raise NprError(f"{out_dir}: no such folder")
-    rows = run_all(quick, knobs or None)
+    rows = read_csv(from_csv) if from_csv else run_all(quick, knobs or None)
     write_csv(rows, out / "accuracy.csv")
     write_plot(rows, out / "accuracy.png")
     click.echo(f"{'knob':15s} {'setting':34s} {'error':>10s} {'unit':28s} {'seconds':>9s} {'len ratio':>9s}")

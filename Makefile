@@ -15,8 +15,7 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	mkdir -p samples/out
-	$(BIN)/npr render samples/spot.obj -o samples/out/spot.svg --style pencil
-	$(BIN)/npr render samples/spot.obj -o samples/out/spot.png --style pencil
+	$(BIN)/npr render samples/spot.obj -o samples/out/spot.svg -o samples/out/spot.png --style pencil --view 120,15
 	@echo "wrote samples/out/spot.svg and samples/out/spot.png"
 
 test: $(STAMP)

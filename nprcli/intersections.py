@@ -30,8 +30,9 @@ def _dot(a, b):
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
-def grid_pairs(lo: np.ndarray, hi: np.ndarray, ids: np.ndarray, cell: float):
-    """Yield candidate (i, j) face-id pairs (i < j) whose boxes share a grid cell and overlap."""
+def grid_pairs(lo: np.ndarray, hi: np.ndarray, ids: np.ndarray, cell: float, group=None):
+    """Yield candidate (i, j) face-id pairs (i < j) whose boxes share a grid cell and overlap.
+    With ``group`` (F,) only pairs from different groups (objects) are yielded."""
     if len(ids) < 2:
         return
     a = np.floor(lo[ids] / cell).astype(np.int64)
@@ -61,6 +62,9 @@ def grid_pairs(lo: np.ndarray, hi: np.ndarray, ids: np.ndarray, cell: float):
         off = np.arange(len(i)) - np.repeat(np.cumsum(c) - c, c)
         j = i + 1 + off
         fi, fj = ids[owner[i]], ids[owner[j]]
+        if group is not None:  # cheap integer test first: most pairs in a cell share an object
+            other = group[fi] != group[fj]
+            fi, fj = fi[other], fj[other]
         keep = np.all((lo[fi] <= hi[fj]) & (lo[fj] <= hi[fi]), axis=1) & (fi != fj)
         fi, fj = fi[keep], fj[keep]
         yield np.minimum(fi, fj), np.maximum(fi, fj)
@@ -132,7 +136,7 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
     tri = mesh.vertices[mesh.faces]
     lo, hi = tri.min(axis=1), tri.max(axis=1)
     ext = (hi - lo).max(axis=1)
-    cell = 2.0 * float(np.median(ext)) if len(ext) else 1.0
+    cell = 1.0 * float(np.median(ext)) if len(ext) else 1.0
     cell = max(cell, mesh.diagonal * 1e-9)
     groups: list[np.ndarray] = []
     n_obj = len(mesh.object_names)
@@ -160,10 +164,7 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
     ids = np.flatnonzero(candidates)
     parts_p, parts_k, parts_a, parts_b = [], [], [], []
     faces = mesh.faces
-    for fi, fj in grid_pairs(lo, hi, ids, cell):
-        if not within_objects:
-            other = mesh.face_object[fi] != mesh.face_object[fj]
-            fi, fj = fi[other], fj[other]
+    for fi, fj in grid_pairs(lo, hi, ids, cell, None if within_objects else mesh.face_object):
         # faces sharing a vertex meet along their shared edge or corner, not through each other
         share = (faces[fi][:, :, None] == faces[fj][:, None, :]).any(axis=(1, 2))
         fi, fj = fi[~share], fj[~share]

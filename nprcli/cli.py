@@ -108,6 +108,7 @@ def info(model, as_json):
         "duplicate_faces_dropped": r.duplicate_faces_dropped,
         "unreferenced_vertices_dropped": r.unreferenced_dropped,
         "zero_area_faces": r.zero_area,
+        "faces_reoriented": r.faces_reoriented,
         "bounding_box": [[float(v) for v in mesh.bounds[0]], [float(v) for v in mesh.bounds[1]]],
     }
     if as_json:

@@ -60,6 +60,74 @@ def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return first, inverse
 
 
+def orient_faces(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, int]:
+    """Make the winding consistent across every manifold edge, per connected patch, and point
+    closed patches outward (positive signed volume), open ones the way most faces already
+    were. Returns (faces, number flipped). Non-manifold edges do not propagate orientation.
+
+    A breadth-first walk over faces, only when some edge has both faces running it the same
+    way (clean meshes pay one vectorized check)."""
+    nf = len(faces)
+    a = faces.reshape(-1)
+    b = faces[:, [1, 2, 0]].reshape(-1)
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    key = lo * (int(vertices.shape[0]) + 1) + hi
+    order = np.argsort(key, kind="stable")
+    sk = key[order]
+    new = np.concatenate([[True], sk[1:] != sk[:-1]])
+    gid = np.cumsum(new) - 1
+    counts = np.bincount(gid)
+    pair = np.flatnonzero(new & (counts[gid] == 2))
+    h0, h1 = order[pair], order[pair + 1]
+    same = a[h0] == a[h1]                    # both faces run the edge the same way: inconsistent
+    if not same.any():
+        return faces, 0
+    f0, f1 = h0 // 3, h1 // 3
+    # face adjacency (CSR) with the parity of each link
+    src = np.concatenate([f0, f1])
+    dst = np.concatenate([f1, f0])
+    par = np.concatenate([same, same]).astype(np.int8)
+    o = np.argsort(src, kind="stable")
+    src, dst, par = src[o], dst[o], par[o]
+    start = np.searchsorted(src, np.arange(nf + 1))
+    sign = np.zeros(nf, np.int8)            # 0 unvisited, +1 keep, -1 flip
+    patch = np.full(nf, -1, np.int64)
+    dst_l, par_l, start_l = dst.tolist(), par.tolist(), start.tolist()
+    sign_l = [0] * nf
+    patch_l = [-1] * nf
+    n_patch = 0
+    from collections import deque
+    for seed in range(nf):
+        if sign_l[seed]:
+            continue
+        sign_l[seed], patch_l[seed] = 1, n_patch
+        queue = deque([seed])
+        while queue:
+            f = queue.popleft()
+            for k in range(start_l[f], start_l[f + 1]):
+                g = dst_l[k]
+                if not sign_l[g]:
+                    sign_l[g] = -sign_l[f] if par_l[k] else sign_l[f]
+                    patch_l[g] = n_patch
+                    queue.append(g)
+        n_patch += 1
+    sign, patch = np.array(sign_l, np.int8), np.array(patch_l, np.int64)
+    # per patch: outward if closed (signed volume), else the majority
+    tri = vertices[faces]
+    vol = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])) * sign
+    patch_vol = np.bincount(patch, weights=vol, minlength=n_patch)
+    patch_major = np.bincount(patch, weights=sign.astype(float), minlength=n_patch)
+    boundary = counts[gid] == 1
+    open_patch = np.zeros(n_patch, bool)
+    open_patch[patch[order[boundary] // 3]] = True
+    turn = np.where(open_patch, patch_major < 0, patch_vol < 0)
+    final = np.where(turn[patch], -sign, sign)
+    flip = final < 0
+    out = faces.copy()
+    out[flip] = out[flip][:, ::-1]
+    return out, int(flip.sum())
+
+
 @dataclass
 class CleanReport:
     """What cleaning changed, for ``npr info`` and ``--stats``."""
@@ -69,6 +137,7 @@ class CleanReport:
     duplicate_faces_dropped: int = 0
     unreferenced_dropped: int = 0
     zero_area: int = 0
+    faces_reoriented: int = 0
 
 
 @dataclass
@@ -108,6 +177,8 @@ class Mesh:
                 first.sort()
                 report.duplicate_faces_dropped += len(f) - len(first)
                 f = f[first]
+            f, flipped = orient_faces(v, f)
+            report.faces_reoriented += flipped
             verts.append(v)
             faces.append(f + offset)
             owner.append(np.full(len(f), i, np.int32))

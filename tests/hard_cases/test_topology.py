@@ -63,7 +63,7 @@ def test_flipped_faces_independent_set():
     reversed: every vertex has at most one flipped face, so its normal still points outward.
     Expected: one closed visible contour, about where the consistently wound sphere's is
     (within 15 px: a flipped face subtracts its area-weighted normal from its corners', tilting
-    them; see the xfail test below for the exact expectation)."""
+    them, unless cleaning re-orients them first, which it does; see the exact test below)."""
     v, f = icosphere(4)
     rng = np.random.default_rng(0)
     used = np.zeros(len(v), bool)
@@ -83,8 +83,6 @@ def test_flipped_faces_independent_set():
     assert hausdorff(got[0].xy, ref[0].xy) < 15.0
 
 
-@pytest.mark.xfail(strict=True, reason="corner normals sum signed face normals: one flipped face tilts its "
-                                         "corners' normals and moves the contour by up to ~10 px")
 def test_flipped_faces_independent_set_exact():
     """Orientation-independent normals would leave the contour where it is: within 0.5 px."""
     v, f = icosphere(4)
@@ -103,13 +101,11 @@ def test_flipped_faces_independent_set_exact():
     assert len(got) == 1 and hausdorff(got[0].xy, ref[0].xy) < 0.5
 
 
-@pytest.mark.xfail(strict=True, reason="corner normals sum signed face normals: a vertex whose faces are "
-                                         "mostly flipped gets an inward normal and spurious contour loops")
 def test_flipped_faces_random_10_percent():
     """icosphere(4) with a random 10% of faces reversed. What is reasonable: the renderer
     already recognises winding flips per edge (edge_cos_dihedral), so an orientation-independent
-    result, one closed visible contour on the sphere, is the expectation. Actual: ~16 extra
-    small loops around vertices whose faces are mostly flipped."""
+    result, one closed visible contour on the sphere, is the expectation (cleaning re-orients
+    the faces consistently and outward)."""
     v, f = icosphere(4)
     rng = np.random.default_rng(0)
     ff = f.copy()

@@ -103,6 +103,7 @@ def crossing_events(pipe, tol: float | None = None):
     what passing this crossing does to the piece's QI) and uncertain (decide by a ray)."""
     from .pipeline import INTERSECTION_TOL_PX
     from .sweep import find_intersections
+    from .visibility import chain_neighbours
 
     proj, seg, cam = pipe.projected, pipe.segments, pipe.camera
     pl = proj.lines
@@ -111,11 +112,7 @@ def crossing_events(pipe, tol: float | None = None):
     counts = np.diff(pl.offsets) - 1
     closed = pl.closed
 
-    def neighbours(i, j):
-        same = chain[i] == chain[j]
-        d = np.abs(local[i] - local[j])
-        wrap = closed[chain[i]] & (d == counts[chain[i]] - 1)
-        return same & ((d == 1) | wrap | (d == 0))
+    neighbours = chain_neighbours(proj)
 
     ii, jj, ti, tj = find_intersections(a, b, INTERSECTION_TOL_PX if tol is None else tol, skip=neighbours)
     p = np.concatenate([ii, jj])

@@ -97,10 +97,10 @@ def surface_crossings(proj: Projected, seg: Segments, mesh, face_pairs: np.ndarr
     return piece, np.clip(np.where(den > 0, t3 * z1 / np.where(den > 0, den, 1), t3), 0.0, 1.0)
 
 
-def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool = False,
-                 crossings=None):
-    """Break points as (chain (B,), u (B,), exact (B,)) and the number of 2D intersections.
-    crossings: optional (piece, t) of exact events found in 3D (surface_crossings)."""
+def chain_neighbours(proj: Projected):
+    """skip(i, j) for the sweep: consecutive pieces of one chain meet at their shared point, so
+    their "intersection" is no event; unless the chain folds back on itself along one image
+    line (an edge-on face in perspective), where the overlap is real."""
     pl = proj.lines
     start, chain, local = proj.piece_arrays()
     a, b = proj.xy[start], proj.xy[start + 1]
@@ -108,8 +108,6 @@ def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool =
     closed = pl.closed
 
     def neighbours(i, j):
-        """Consecutive pieces of one chain meet at their shared point: skip them, unless the
-        chain folds back on itself along one image line (an edge-on face in perspective)."""
         same = chain[i] == chain[j]
         d = np.abs(local[i] - local[j])
         wrap = closed[chain[i]] & (d == counts[chain[i]] - 1)
@@ -121,6 +119,20 @@ def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool =
         folds = (np.abs(cross) <= 1e-9 * norm) & (dot < 0) & (d == 1)
         return adjacent & ~folds
 
+    return neighbours
+
+
+def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool = False,
+                 crossings=None):
+    """Break points as (chain (B,), u (B,), exact (B,)) and the number of 2D intersections.
+    crossings: optional (piece, t) of exact events found in 3D (surface_crossings)."""
+    pl = proj.lines
+    start, chain, local = proj.piece_arrays()
+    a, b = proj.xy[start], proj.xy[start + 1]
+    counts = np.diff(pl.offsets) - 1
+    closed = pl.closed
+
+    neighbours = chain_neighbours(proj)
     ii, jj, ti, tj = find_intersections(a, b, tol, skip=neighbours, brute_force=brute_force)
     proj.coincident = collinear_pairs(a, b, ii, jj, max(tol, COINCIDENT_PX))
     br_chain = [chain[ii], chain[jj]]

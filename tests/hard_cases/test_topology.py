@@ -58,12 +58,10 @@ def test_hemisphere_contour_ends_on_boundary(hemisphere, ortho):
     assert 0.8 < near.length() / far.length() < 1.25
 
 
-def test_flipped_faces_independent_set():
+def test_flipped_faces_independent_set_exact():
     """icosphere(4) with an independent set of faces (no two share a vertex; 13% of faces)
-    reversed: every vertex has at most one flipped face, so its normal still points outward.
-    Expected: one closed visible contour, about where the consistently wound sphere's is
-    (within 15 px: a flipped face subtracts its area-weighted normal from its corners', tilting
-    them, unless cleaning re-orients them first, which it does; see the exact test below)."""
+    reversed. Cleaning re-orients them, so the contour stays where the consistently wound
+    sphere's is: one closed visible loop, within 0.5 px."""
     v, f = icosphere(4)
     rng = np.random.default_rng(0)
     used = np.zeros(len(v), bool)
@@ -74,31 +72,12 @@ def test_flipped_faces_independent_set():
             used[f[k]] = True
     ff = f.copy()
     ff[flip] = ff[flip][:, ::-1]
-    assert len(flip) > 0.1 * len(f)
     cam = Camera(np.array([2.5, 1.2, 3.1]), np.zeros(3), UP_Y, 800, 800, fov_deg=35.0)
     ref, _ = render(mesh_of((v, f)), cam)
     got, _ = render(mesh_of((v, ff)), cam)
     assert_finite(got)
     assert len(got) == 1 and got[0].closed and got[0].qi == 0
-    assert hausdorff(got[0].xy, ref[0].xy) < 15.0
-
-
-def test_flipped_faces_independent_set_exact():
-    """Orientation-independent normals would leave the contour where it is: within 0.5 px."""
-    v, f = icosphere(4)
-    rng = np.random.default_rng(0)
-    used = np.zeros(len(v), bool)
-    flip = []
-    for k in rng.permutation(len(f)):
-        if not used[f[k]].any():
-            flip.append(k)
-            used[f[k]] = True
-    ff = f.copy()
-    ff[flip] = ff[flip][:, ::-1]
-    cam = Camera(np.array([2.5, 1.2, 3.1]), np.zeros(3), UP_Y, 800, 800, fov_deg=35.0)
-    ref, _ = render(mesh_of((v, f)), cam)
-    got, _ = render(mesh_of((v, ff)), cam)
-    assert len(got) == 1 and hausdorff(got[0].xy, ref[0].xy) < 0.5
+    assert hausdorff(got[0].xy, ref[0].xy) < 0.5
 
 
 def test_flipped_faces_random_10_percent():

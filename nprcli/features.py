@@ -69,6 +69,20 @@ def _dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
+def corner_view_dot(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> np.ndarray:
+    """(F, 3) d = n·(C − x) at every face corner (perspective) or n·v (orthographic).
+
+    Computed once per (mesh, normals, camera): refinement's contour test and the contour
+    extraction share it when refinement leaves the mesh as it is."""
+    view = (tuple(camera.eye), tuple(camera.forward), camera.ortho)
+    hit = mesh.cache.get("corner_view_dot")   # one entry: a frame sequence does not pile up
+    if hit is not None and hit[0] is corner_normals and hit[1] == view:
+        return hit[2]
+    d = _dot3(corner_normals, camera.view_vectors(mesh.vertices[mesh.faces]))
+    mesh.cache["corner_view_dot"] = (corner_normals, view, d)
+    return d
+
+
 def face_front(mesh: Mesh, camera: Camera) -> np.ndarray:
     """(F,) +1 front-facing, -1 back-facing, 0 for zero-area faces."""
     view = camera.view_vectors(mesh.face_centers)
@@ -84,7 +98,7 @@ def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> 
     """
     f = mesh.faces
     x = mesh.vertices[f]                                    # (F, 3, 3)
-    d = _dot3(corner_normals, camera.view_vectors(x))       # (F, 3)
+    d = corner_view_dot(mesh, corner_normals, camera)       # (F, 3)
     s = d >= 0
     change = s != np.roll(s, -1, axis=1)                    # edge k = (corner k, corner k+1)
     faces = np.flatnonzero(change.any(axis=1))

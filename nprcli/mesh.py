@@ -294,10 +294,12 @@ class Mesh:
         two = f1 >= 0
         cos = np.ones(len(self.edges))
         n = self.face_normals
-        c = np.einsum("ij,ij->i", n[f0[two]], n[f1[two]])
+        g0, g1 = f0[two], f1[two]
+        c = np.einsum("ij,ij->i", n[g0], n[g1])
         flipped = self._winding_flipped[two]
         c = np.where(flipped, -c, c)
-        degenerate = (np.abs(n[f0[two]]).sum(1) == 0) | (np.abs(n[f1[two]]).sum(1) == 0)
+        flat = self.face_areas <= self.area_epsilon        # zero-area faces have no normal
+        degenerate = flat[g0] | flat[g1]
         cos[two] = np.where(degenerate, 1.0, np.clip(c, -1.0, 1.0))
         return cos
 

@@ -64,10 +64,8 @@ def pn_edge_midpoint(p0, p1, n0, n1):
 
 def contour_faces(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> np.ndarray:
     """(F,) bool: faces whose corner signs of d = n·(C − x) differ."""
-    x = mesh.vertices[mesh.faces]
-    v = camera.view_vectors(x)
-    d = (corner_normals * v).sum(axis=2)
-    s = d >= 0
+    from .features import corner_view_dot
+    s = corner_view_dot(mesh, corner_normals, camera) >= 0
     return s.any(axis=1) & ~s.all(axis=1)
 
 

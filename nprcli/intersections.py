@@ -130,15 +130,38 @@ def triangle_pairs_segments(mesh: Mesh, fa: np.ndarray, fb: np.ndarray):
     return p, keys, fa[good], fb[good]
 
 
+def _objects_may_touch(mesh: Mesh) -> bool:
+    """Whether any two objects' bounding boxes overlap (from vertices: cheap, no per-face work)."""
+    n_obj = len(mesh.object_names)
+    if n_obj < 2:
+        return False
+    vobj = np.zeros(len(mesh.vertices), np.int64)  # objects never share vertices
+    for k in range(3):
+        vobj[mesh.faces[:, k]] = mesh.face_object
+    lo = np.full((n_obj, 3), np.inf)
+    hi = np.full((n_obj, 3), -np.inf)
+    order = np.argsort(vobj, kind="stable")
+    counts = np.bincount(vobj, minlength=n_obj)
+    present = np.flatnonzero(counts)
+    offsets = np.concatenate([[0], np.cumsum(counts)])[present]
+    v = mesh.vertices[order]
+    lo[present] = np.minimum.reduceat(v, offsets, axis=0)
+    hi[present] = np.maximum.reduceat(v, offsets, axis=0)
+    overlap = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
+    np.fill_diagonal(overlap, False)
+    return bool(overlap.any())
+
+
 def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Segments, np.ndarray]:
     """Intersection lines between objects (and inside each object when ``within_objects``).
     Returns the segments and the (S, 2) face pairs they come from."""
+    if not within_objects and not _objects_may_touch(mesh):
+        return Segments.empty(), np.zeros((0, 2), np.int64)
     tri = mesh.vertices[mesh.faces]
     lo, hi = tri.min(axis=1), tri.max(axis=1)
     ext = (hi - lo).max(axis=1)
     cell = 1.0 * float(np.median(ext)) if len(ext) else 1.0
     cell = max(cell, mesh.diagonal * 1e-9)
-    groups: list[np.ndarray] = []
     n_obj = len(mesh.object_names)
     # objects' faces are contiguous (Mesh.from_objects concatenates them): boxes by reduceat
     order = np.argsort(mesh.face_object, kind="stable")

@@ -140,6 +140,52 @@ class CleanReport:
     faces_reoriented: int = 0
 
 
+def _edge_table(f: np.ndarray, n_vertices: int):
+    """(edges (E, 2) sorted rows, face_edges (F, 3), counts (E,), half-edges (E, 2) of the first
+    two faces, -1 where none) for faces f; half-edge h = 3*face + k runs f[k] -> f[k+1]."""
+    start_v = f.reshape(-1)
+    end_v = f[:, [1, 2, 0]].reshape(-1)
+    lo, hi = np.minimum(start_v, end_v), np.maximum(start_v, end_v)
+    packed = lo * (n_vertices + 1) + hi
+    order = np.argsort(packed, kind="stable")    # stable: "first two faces" is deterministic
+    sp = packed[order]
+    new = np.empty(len(sp), bool)
+    if len(sp):
+        new[0] = True
+        np.not_equal(sp[1:], sp[:-1], out=new[1:])
+    start = np.flatnonzero(new)
+    counts = np.diff(np.append(start, len(sp)))
+    inverse = np.empty(len(packed), np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    h0 = order[start]
+    edges = np.stack([lo[h0], hi[h0]], axis=1)
+    h1 = np.where(counts >= 2, order[np.minimum(start + 1, len(order) - 1)], -1)
+    return edges, inverse.reshape(-1, 3), counts, np.stack([h0, h1], axis=1)
+
+
+def _clean_object(o: RawObject) -> tuple[np.ndarray, np.ndarray, "CleanReport"]:
+    """One object's vertices (V, 3) and faces (F, 3) after dropping unreferenced vertices,
+    welding seams, dropping degenerate and duplicate faces and orienting the winding."""
+    r = CleanReport()
+    f = o.faces
+    used = np.flatnonzero(np.bincount(f.reshape(-1), minlength=len(o.vertices)))
+    r.unreferenced_dropped = len(o.vertices) - len(used)
+    remap = np.full(len(o.vertices), -1, np.int64)
+    remap[used] = np.arange(len(used))
+    v, f = o.vertices[used], remap[f]
+    v, f, r.welded = _weld(v, f)
+    ok = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])
+    r.degenerate_dropped = int((~ok).sum())
+    f = f[ok]
+    if len(f):
+        first, _ = unique_rows(np.sort(f, axis=1))
+        first.sort()
+        r.duplicate_faces_dropped = len(f) - len(first)
+        f = f[first]
+    f, r.faces_reoriented = orient_faces(v, f)
+    return v, f, r
+
+
 @dataclass
 class Mesh:
     """Triangle mesh, float64.
@@ -157,28 +203,20 @@ class Mesh:
 
     @classmethod
     def from_objects(cls, objects: list[RawObject]) -> "Mesh":
+        """Clean every object (two threads: numpy releases the GIL in its sorts) and join them."""
+        if len(objects) > 1:
+            from concurrent.futures import ThreadPoolExecutor
+            with ThreadPoolExecutor(max_workers=2) as pool:
+                cleaned = list(pool.map(_clean_object, objects))
+        else:
+            cleaned = [_clean_object(o) for o in objects]
         report = CleanReport()
         verts, faces, owner = [], [], []
         offset = 0
-        for i, o in enumerate(objects):
-            f = o.faces
-            used = np.flatnonzero(np.bincount(f.reshape(-1), minlength=len(o.vertices)))
-            report.unreferenced_dropped += len(o.vertices) - len(used)
-            remap = np.full(len(o.vertices), -1, np.int64)
-            remap[used] = np.arange(len(used))
-            v, f = o.vertices[used], remap[f]
-            v, f, merged = _weld(v, f)
-            report.welded += merged
-            ok = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])
-            report.degenerate_dropped += int((~ok).sum())
-            f = f[ok]
-            if len(f):
-                first, _ = unique_rows(np.sort(f, axis=1))
-                first.sort()
-                report.duplicate_faces_dropped += len(f) - len(first)
-                f = f[first]
-            f, flipped = orient_faces(v, f)
-            report.faces_reoriented += flipped
+        for i, (v, f, part) in enumerate(cleaned):
+            for name in ("welded", "degenerate_dropped", "duplicate_faces_dropped", "unreferenced_dropped",
+                         "faces_reoriented"):
+                setattr(report, name, getattr(report, name) + getattr(part, name))
             verts.append(v)
             faces.append(f + offset)
             owner.append(np.full(len(f), i, np.int32))
@@ -229,25 +267,39 @@ class Mesh:
     # --- edges ---------------------------------------------------------------------------
     @cached_property
     def _edge_table(self):
-        f = self.faces
-        start_v = f.reshape(-1)                      # half-edge h = 3*face + k runs f[k] -> f[k+1]
-        end_v = f[:, [1, 2, 0]].reshape(-1)
-        lo, hi = np.minimum(start_v, end_v), np.maximum(start_v, end_v)
-        packed = lo * (len(self.vertices) + 1) + hi
-        order = np.argsort(packed, kind="stable")    # stable: "first two faces" is deterministic
-        sp = packed[order]
-        new = np.empty(len(sp), bool)
-        if len(sp):
-            new[0] = True
-            np.not_equal(sp[1:], sp[:-1], out=new[1:])
-        start = np.flatnonzero(new)
-        counts = np.diff(np.append(start, len(sp)))
-        inverse = np.empty(len(packed), np.int64)
-        inverse[order] = np.cumsum(new) - 1
-        h0 = order[start]
-        edges = np.stack([lo[h0], hi[h0]], axis=1)
-        h1 = np.where(counts >= 2, order[np.minimum(start + 1, len(order) - 1)], -1)
-        return edges, inverse.reshape(-1, 3), counts, np.stack([h0, h1], axis=1)
+        """Edges, face edges, counts and half-edges. Objects whose faces and vertices are
+        contiguous and ascending (as from_objects makes them) are done separately on two
+        threads; the result is identical to one global sort, since edges sort by vertex id."""
+        parts = self._object_ranges()
+        if parts is None:
+            return _edge_table(self.faces, len(self.vertices))
+        from concurrent.futures import ThreadPoolExecutor
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            tables = list(pool.map(lambda r: _edge_table(self.faces[r[0]:r[1]], len(self.vertices)), parts))
+        edges, face_edges, counts, halves = [], [], [], []
+        e_off = 0
+        for (f0, _), (e, fe, c, h) in zip(parts, tables):
+            edges.append(e)
+            face_edges.append(fe + e_off)
+            counts.append(c)
+            halves.append(np.where(h >= 0, h + 3 * f0, -1))
+            e_off += len(e)
+        return (np.concatenate(edges), np.concatenate(face_edges), np.concatenate(counts),
+                np.concatenate(halves))
+
+    def _object_ranges(self):
+        """[(first face, end face)] per object when faces are grouped by ascending object and
+        each object's vertex ids lie above the previous object's; else None."""
+        fo = self.face_object
+        if len(self.object_names) < 2 or len(self.faces) < 200_000 or np.any(np.diff(fo) < 0):
+            return None
+        starts = np.flatnonzero(np.concatenate([[True], fo[1:] != fo[:-1]]))
+        ends = np.append(starts[1:], len(fo))
+        vmin = np.minimum.reduceat(self.faces.min(axis=1), starts)
+        vmax = np.maximum.reduceat(self.faces.max(axis=1), starts)
+        if np.any(vmin[1:] <= vmax[:-1]):
+            return None
+        return list(zip(starts.tolist(), ends.tolist()))
 
     @property
     def edges(self) -> np.ndarray:

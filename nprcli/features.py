@@ -78,7 +78,11 @@ def corner_view_dot(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> n
     hit = mesh.cache.get("corner_view_dot")   # one entry: a frame sequence does not pile up
     if hit is not None and hit[0] is corner_normals and hit[1] == view:
         return hit[2]
-    d = _dot3(corner_normals, camera.view_vectors(mesh.vertices[mesh.faces]))
+    pv = mesh.cache.get("per_vertex_normals")
+    if pv is not None and pv[0] is corner_normals:  # same numbers per corner, a third of the work
+        d = _dot3(pv[1], camera.view_vectors(mesh.vertices))[mesh.faces]
+    else:
+        d = _dot3(corner_normals, camera.view_vectors(mesh.vertices[mesh.faces]))
     mesh.cache["corner_view_dot"] = (corner_normals, view, d)
     return d
 
@@ -97,7 +101,6 @@ def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> 
     computed from the edge's lower vertex id, so both faces of an edge give identical bits.
     """
     f = mesh.faces
-    x = mesh.vertices[f]                                    # (F, 3, 3)
     d = corner_view_dot(mesh, corner_normals, camera)       # (F, 3)
     s = d >= 0
     change = s != np.roll(s, -1, axis=1)                    # edge k = (corner k, corner k+1)
@@ -105,6 +108,8 @@ def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> 
     if len(faces) == 0:
         return Segments.empty()
     ch = change[faces]
+    x = mesh.vertices[f[faces]]                             # (K, 3, 3): only where needed
+    rows = np.arange(len(faces))
     # the two changing edges of each face, in order
     k_first = np.argmax(ch, axis=1)
     k_second = 2 - np.argmax(ch[:, ::-1], axis=1)
@@ -117,7 +122,7 @@ def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> 
         b = np.where(swap, i, j)
         da, db = d[faces, a], d[faces, b]
         t = da / (da - db)                                  # signs differ: |da - db| >= |db| > 0
-        xa, xb = x[faces, a], x[faces, b]
+        xa, xb = x[rows, a], x[rows, b]
         na, nb = corner_normals[faces, a], corner_normals[faces, b]
         pt = xa + t[:, None] * (xb - xa)
         nrm = na + t[:, None] * (nb - na)
@@ -129,7 +134,7 @@ def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> 
         keys.append(np.where(_smooth_edge_mask(mesh, corner_normals, edge), edge, own))
     p = np.stack([ends[0][0], ends[1][0]], axis=1)
     normal = np.stack([ends[0][1], ends[1][1]], axis=1)
-    view = camera.view_vectors(mesh.face_centers[faces])
+    view = camera.view_vectors(x.mean(axis=1))  # the contour faces' centres
     front = _dot3(mesh.face_normals[faces], view) > 0
     return Segments(p, normal, np.full(len(faces), TYPE_CODE["contour"], np.int8), faces,
                     f[faces], np.stack(keys, axis=1), front)

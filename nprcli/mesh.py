@@ -393,7 +393,8 @@ class Mesh:
         smooth = self.edge_face_count == 2
         if split_edges is not None and len(split_edges):
             smooth[split_edges] = False
-        if smooth.all() or (split_edges is None or not len(split_edges)):
+        per_vertex = smooth.all() or (split_edges is None or not len(split_edges))
+        if per_vertex:
             label = corner_vertex + 0  # one group per vertex
         else:
             label = self._corner_groups(np.flatnonzero(smooth))
@@ -408,7 +409,11 @@ class Mesh:
             fallback = np.repeat(self.face_normals, 3, axis=0)[bad]
             fallback[np.abs(fallback).sum(1) == 0] = (0.0, 0.0, 1.0)
             out[bad] = fallback
-        return out.reshape(nf, 3, 3)
+        out = out.reshape(nf, 3, 3)
+        if per_vertex and not bad.any() and len(sums) == len(self.vertices):
+            # the corners are vertex normals: per-vertex work suffices (features.corner_view_dot)
+            self.cache["per_vertex_normals"] = (out, sums)
+        return out
 
     def _corner_groups(self, smooth_edges: np.ndarray) -> np.ndarray:
         """Label corners so that corners of one vertex joined across smooth edges share a label."""

@@ -88,8 +88,9 @@ def corner_view_dot(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> n
 
 
 def face_front(mesh: Mesh, camera: Camera) -> np.ndarray:
-    """(F,) +1 front-facing, -1 back-facing, 0 for zero-area faces."""
-    view = camera.view_vectors(mesh.face_centers)
+    """(F,) +1 front-facing, -1 back-facing, 0 for zero-area faces. (n·(C − x) is the same for
+    every x on the face's plane: its first corner serves, no centroid needed.)"""
+    view = camera.view_vectors(mesh.vertices[mesh.faces[:, 0]])
     return np.sign(_dot3(mesh.face_normals, view)).astype(np.int8)
 
 

@@ -398,7 +398,12 @@ class Mesh:
             label = corner_vertex + 0  # one group per vertex
         else:
             label = self._corner_groups(np.flatnonzero(smooth))
-        sums = scatter_add(label, np.repeat(fn, 3, axis=0), label.max() + 1)
+        if per_vertex:  # sum each face's normal into its three vertices, no repeated copy
+            n_v = len(self.vertices)
+            sums = np.stack([sum(np.bincount(self.faces[:, k], weights=fn[:, c], minlength=n_v) for k in range(3))
+                             for c in range(3)], axis=1)
+        else:
+            sums = scatter_add(label, np.repeat(fn, 3, axis=0), label.max() + 1)
         length = np.linalg.norm(sums, axis=1)
         ok = length > 0
         sums[ok] /= length[ok, None]

@@ -13,6 +13,7 @@ from .mesh import Mesh
 
 SELF_EPS = 2e-5      # t_far shrink and re-cast step, in units of the scene diagonal
 MAX_LAYERS = 64      # at most this many surfaces counted along one ray
+THREAD_MIN_RAYS = 20000  # batches this large are split over two threads
 
 
 class RayCaster:
@@ -40,11 +41,19 @@ class RayCaster:
         self.rays_cast += len(origins)
         if len(origins) == 0:
             return np.zeros(0), np.zeros(0, np.int64)
-        res = self.scene.run(origins.astype(np.float32), dirs.astype(np.float32),
-                             dists=tmax.astype(np.float32).copy(), output=1)
-        face = res["primID"].astype(np.int64)
-        t = res["tfar"].astype(np.float64)
-        return t, face
+        o, d, far = origins.astype(np.float32), dirs.astype(np.float32), tmax.astype(np.float32)
+        if len(o) < THREAD_MIN_RAYS:
+            return self._run(o, d, far)
+        # embree's run releases the GIL: two threads nearly double the throughput
+        from concurrent.futures import ThreadPoolExecutor
+        half = len(o) // 2
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            parts = list(pool.map(lambda sl: self._run(o[sl], d[sl], far[sl]), (slice(0, half), slice(half, None))))
+        return np.concatenate([parts[0][0], parts[1][0]]), np.concatenate([parts[0][1], parts[1][1]])
+
+    def _run(self, o: np.ndarray, d: np.ndarray, far: np.ndarray):
+        res = self.scene.run(o, d, dists=far.copy(), output=1)
+        return res["tfar"].astype(np.float64), res["primID"].astype(np.int64)
 
     def count_occluders(self, points: np.ndarray, exclude_verts: np.ndarray, camera: Camera,
                         eps: float = SELF_EPS, self_radius: np.ndarray | None = None) -> np.ndarray:

@@ -148,6 +148,29 @@ def scale() -> None:
     print()
 
 
+def textured() -> None:
+    print("## Textured strokes: bunny at 2048x2048 to PNG, plain vs thick textured styles (whole process)")
+    with tempfile.TemporaryDirectory() as tmp:
+        base = None
+        for style in ("default", "brush", "charcoal", "stylized"):
+            t, _ = timed_process(["render", str(MODELS / "stanford-bunny.obj"), "-o", f"{tmp}/b.png",
+                                  "--size", "2048x2048", "--style", style], repeat=3)
+            base = t if base is None else base
+            print(f"{style:10s} {t:6.2f} s   ({t - base:+.2f} s vs plain; target < +2 s)")
+    print()
+
+
+def fills() -> None:
+    print("## Fills: bunny at 1024x1024 to PNG and SVG (whole process)")
+    with tempfile.TemporaryDirectory() as tmp:
+        for style in ("default", "toon", "stipple", "hatch", "engrave", "sketch"):
+            t, st = timed_process(["render", str(MODELS / "stanford-bunny.obj"), "-o", f"{tmp}/b.png",
+                                   "-o", f"{tmp}/b.svg", "--style", style], repeat=3)
+            fill = {k: round(v, 2) for k, v in st["stages"].items() if k.startswith("fill_") or k == "gbuffer"}
+            print(f"{style:10s} {t:6.2f} s   {fill}")
+    print()
+
+
 def accuracy() -> None:
     print("## Accuracy against time (npr bench accuracy --quick): bench/out/accuracy.csv, accuracy.png")
     out = ROOT / "bench" / "out"
@@ -157,7 +180,7 @@ def accuracy() -> None:
 
 
 def main() -> None:
-    which = sys.argv[1:] or ["e2e", "sweep", "rays", "scale", "accuracy"]
+    which = sys.argv[1:] or ["e2e", "sweep", "rays", "scale", "textured", "fills", "accuracy"]
     if "e2e" in which:
         end_to_end()
     if "sweep" in which:
@@ -166,6 +189,10 @@ def main() -> None:
         ray_throughput()
     if "scale" in which:
         scale()
+    if "textured" in which:
+        textured()
+    if "fills" in which:
+        fills()
     if "accuracy" in which:
         accuracy()
 

@@ -12,6 +12,19 @@ from .styling import Layer
 SUPERSAMPLE = 4
 
 
+def _as_capsule(mark, width_override):
+    """((x0, y0), (x1, y1), radius) for a round-capped two-point mark of one width, which is
+    exactly a capsule; else None."""
+    if mark.cap != "round" or len(mark.xy) != 2:
+        return None
+    w = np.asarray(mark.width if width_override is None else [width_override] * 2, np.float64)
+    if w[0] <= 0 or abs(w[0] - w[-1]) > 1e-9 * w[0]:
+        return None
+    r = max(0.5 * (float(w[0]) - 0.75 / SUPERSAMPLE), 0.0)  # thinned like the outlines below
+    (x0, y0), (x1, y1) = mark.xy.tolist()
+    return (x0, y0), (x1, y1), r
+
+
 def _polys(mark, width_override):
     w = mark.width if width_override is None else np.full(len(mark.xy), width_override)
     # Pillow also fills the samples the outline touches, about half a sample beyond each side.
@@ -53,10 +66,26 @@ def render_png(layers: list[Layer], width: int, height: int, background: str | N
         for m in layer.marks:
             if textured and getattr(m, "texture", None) is not None:
                 continue
-            polys = _polys(m, plotter_pen_px if layer.plotter else None)
             a = float(m.alpha)
             fill = tuple(int(round(255 * c * a)) for c in m.color)
             alpha = int(round(255 * a))
+            cap = _as_capsule(m, plotter_pen_px if layer.plotter else None)
+            if cap is not None:  # stipple dots, hatch ticks: two discs and a band, no outline geometry
+                (x0, y0), (x1, y1), r = cap
+                for cx, cy in ((x0, y0), (x1, y1)):
+                    box = [(cx - r) * s, (cy - r) * s, (cx + r) * s, (cy + r) * s]
+                    dc.ellipse(box, fill=fill)
+                    dm.ellipse(box, fill=alpha)
+                length = float(np.hypot(x1 - x0, y1 - y0))
+                if length > 0:
+                    nx, ny = -(y1 - y0) / length * r, (x1 - x0) / length * r
+                    band = [((x0 + nx) * s, (y0 + ny) * s), ((x1 + nx) * s, (y1 + ny) * s),
+                            ((x1 - nx) * s, (y1 - ny) * s), ((x0 - nx) * s, (y0 - ny) * s)]
+                    dc.polygon(band, fill=fill)
+                    dm.polygon(band, fill=alpha)
+                drew = True
+                continue
+            polys = _polys(m, plotter_pen_px if layer.plotter else None)
             for poly in polys:
                 pts = [(float(x) * s, float(y) * s) for x, y in poly]
                 if len(pts) >= 3:

@@ -189,3 +189,19 @@ def test_png_stroke_coverage_exact(width):
     assert abs(mass / (2 * np.pi * r) - width) < 0.07, (mass, 2 * np.pi * r * width)
     assert cy == pytest.approx(cy0, abs=0.06)  # Pillow truncates sample coordinates
     assert cx == pytest.approx(cx0, abs=0.06)
+
+
+@pytest.mark.parametrize("length, width", [(0.0, 2.0), (0.0, 4.0), (10.0, 2.0), (25.0, 3.0)])
+def test_png_two_point_marks_are_capsules(length, width):
+    """Two-point round-capped marks (stipple dots, hatch ticks) take a fast path: their ink is
+    the capsule's area L*w + pi*(w/2)^2 (within 0.07 px of width, as for every outline)."""
+    from nprcli.png_out import render_png
+    from nprcli.styling import Layer, Mark
+
+    xy = np.array([[40.3, 50.2], [40.3 + length * 0.8, 50.2 + length * 0.6]])
+    mark = Mark(xy, np.full(2, width), (0.0, 0.0, 0.0), 1.0, False, "round", "contour", 0)
+    img = render_png([Layer(1, "t", [mark])], 100, 100, "#ffffff")
+    mass = ((255.0 - np.asarray(img.convert("L"), np.float64)) / 255.0).sum()
+    lo = length * (width - 0.07) + np.pi * ((width - 0.07) / 2) ** 2
+    hi = length * (width + 0.07) + np.pi * ((width + 0.07) / 2) ** 2
+    assert lo <= mass <= hi, (mass, lo, hi)

@@ -96,7 +96,9 @@ class Pipeline:
 
     @property
     def refining(self) -> bool:
-        return bool(self.features.refine_tolerance) and self.wants("contour")
+        """Refine near contours only when object-space contours are drawn from this mesh."""
+        return (bool(self.features.refine_tolerance) and self.wants("contour")
+                and self.features.method != "image")
 
     @property
     def surface(self) -> Mesh:

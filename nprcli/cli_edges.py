@@ -6,7 +6,6 @@ strokes of type ``image-edge``."""
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import click

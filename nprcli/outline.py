@@ -32,7 +32,7 @@ counter-clockwise as seen on screen in a y-down image frame.
 from __future__ import annotations
 
 import math
-from typing import Callable, Iterable, Sequence
+from typing import Callable, Iterable
 
 import numpy as np
 

@@ -115,7 +115,6 @@ def test_ridge_of_a_crest():
 
 def test_nefertiti_speed():
     import time
-    from pathlib import Path
 
     from conftest import MODELS
 

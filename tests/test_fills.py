@@ -47,7 +47,6 @@ def radial(shape):
 
 def test_toon_shadow_boundary_at_half_ndotl():
     out, pipe = fills_of(load_style("toon"))
-    r = radial(out.raster.shape[:2])
     cov = out.raster[..., 3]
     r_sil = float(np.sqrt(cov.sum() / np.pi))           # silhouette radius from the covered area
     lit_colour = out.raster[int(CENTRE), int(CENTRE), :3]

@@ -1,6 +1,5 @@
 """Suggestive contours (DeCarlo et al. 2003) on analytic shapes and the real bunny."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -11,7 +11,7 @@ from nprcli.raycast import RayCaster
 from nprcli.shapes import torus
 from nprcli.visibility import self_radius
 
-from ._util import UP_Y, UP_Z, assert_finite, mesh_of, render, resample, torus_hidden, total_length
+from ._util import UP_Y, UP_Z, assert_finite, mesh_of, render, resample, torus_hidden
 
 R, r = 1.0, 0.4
 SAG = 1 - np.cos(np.pi / 48)  # relative chord sag of the 48-gon tube section
@@ -76,7 +76,6 @@ def test_side_on_visibility_matches_analytic(torus_mesh, kind):
     sure_hidden = torus_hidden(cam, pts, R, r, occluder_r=0.99 * r)
     maybe_hidden = torus_hidden(cam, pts, R, r, occluder_r=1.01 * r, leave=0.03)
     assert sure_hidden[off_lines].any() and (~maybe_hidden[off_lines]).any()  # premise
-    ref = sure_hidden
     bad = ((hid & ~maybe_hidden) | (~hid & sure_hidden)) & off_lines
     share = w[bad].sum() / w[off_lines].sum()
     assert share < 0.02, (f"{w[bad].sum():.1f} px of {w[off_lines].sum():.1f} px mislabelled; "

@@ -89,7 +89,18 @@ def corner_view_dot(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> n
 
 def face_front(mesh: Mesh, camera: Camera) -> np.ndarray:
     """(F,) +1 front-facing, -1 back-facing, 0 for zero-area faces. (n·(C − x) is the same for
-    every x on the face's plane: its first corner serves, no centroid needed.)"""
+    every x on the face's plane: its first corner serves, no centroid needed.) Cached per view:
+    silhouettes, edge features and the random search all ask."""
+    view_key = (tuple(camera.eye), tuple(camera.forward), camera.ortho)
+    hit = mesh.cache.get("face_front")
+    if hit is not None and hit[0] == view_key:
+        return hit[1]
+    front = _face_front(mesh, camera)
+    mesh.cache["face_front"] = (view_key, front)
+    return front
+
+
+def _face_front(mesh: Mesh, camera: Camera) -> np.ndarray:
     view = camera.view_vectors(mesh.vertices[mesh.faces[:, 0]])
     return np.sign(_dot3(mesh.face_normals, view)).astype(np.int8)
 

@@ -163,9 +163,10 @@ def _edge_table(f: np.ndarray, n_vertices: int):
     return edges, inverse.reshape(-1, 3), counts, np.stack([h0, h1], axis=1)
 
 
-def _clean_object(o: RawObject) -> tuple[np.ndarray, np.ndarray, "CleanReport"]:
+def _clean_object(o: RawObject):
     """One object's vertices (V, 3) and faces (F, 3) after dropping unreferenced vertices,
-    welding seams, dropping degenerate and duplicate faces and orienting the winding."""
+    welding seams, dropping degenerate and duplicate faces and orienting the winding; with its
+    CleanReport and the faces' edge cross products (F, 3) (twice their area, along the normal)."""
     r = CleanReport()
     f = o.faces
     used = np.flatnonzero(np.bincount(f.reshape(-1), minlength=len(o.vertices)))
@@ -183,7 +184,9 @@ def _clean_object(o: RawObject) -> tuple[np.ndarray, np.ndarray, "CleanReport"]:
         r.duplicate_faces_dropped = len(f) - len(first)
         f = f[first]
     f, r.faces_reoriented = orient_faces(v, f)
-    return v, f, r
+    t = v[f]
+    cross = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])  # per object, on the cleaning threads
+    return v, f, r, cross
 
 
 @dataclass
@@ -213,7 +216,7 @@ class Mesh:
         report = CleanReport()
         verts, faces, owner = [], [], []
         offset = 0
-        for i, (v, f, part) in enumerate(cleaned):
+        for i, (v, f, part, _) in enumerate(cleaned):
             for name in ("welded", "degenerate_dropped", "duplicate_faces_dropped", "unreferenced_dropped",
                          "faces_reoriented"):
                 setattr(report, name, getattr(report, name) + getattr(part, name))
@@ -223,6 +226,7 @@ class Mesh:
             offset += len(v)
         mesh = cls(np.concatenate(verts), np.concatenate(faces).astype(np.int64),
                    np.concatenate(owner), [o.name for o in objects], report)
+        mesh.__dict__["_face_cross"] = np.concatenate([c[3] for c in cleaned])  # the cached property
         report.zero_area = int((mesh.face_areas <= mesh.area_epsilon).sum())
         return mesh
 

@@ -10,22 +10,13 @@ from pathlib import Path
 
 import click
 
-from .cli_options import ReportingCommand
+from .cli_options import ReportingCommand, format_of
 from .errors import NprError
 
 FORMATS = ("png", "svg", "json")
 
 
 _Command = ReportingCommand
-
-
-def _format_of(path: str, fmt: str | None) -> str:
-    if fmt:
-        return fmt
-    ext = Path(path).suffix.lower().lstrip(".")
-    if ext not in FORMATS:
-        raise NprError(f"{path}: cannot tell the output format from '.{ext}' (use .png, .svg, .json or --format)")
-    return ext
 
 
 def load_image(path: str):
@@ -141,7 +132,7 @@ def run_edges(image: str, outputs: list[tuple[str, str]], threshold: float, sigm
 def edges(image, outputs, fmt, threshold, sigma, invert, min_points):
     """Detect edges in IMAGE (PNG, JPEG, ...): Sobel gradient + threshold, thinned by
     non-maximum suppression and traced into sub-pixel polylines (y down, pixel centres at +0.5)."""
-    outs = [(o, _format_of(o, fmt)) for o in outputs]
+    outs = [(o, format_of(o, fmt, FORMATS)) for o in outputs]
     run_edges(image, outs, threshold, sigma, invert, min_points)
 
 

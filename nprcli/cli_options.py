@@ -50,6 +50,18 @@ def lines(ctx, param, value):
     return types
 
 
+def format_of(path: str, fmt: str | None, formats=("svg", "png", "json")) -> str:
+    """Output format: --format if given, else the file's extension (one of ``formats``)."""
+    from pathlib import Path
+    if fmt:
+        return fmt
+    ext = Path(path).suffix.lower().lstrip(".")
+    if ext not in formats:
+        names = ", ".join("." + f for f in formats)
+        raise NprError(f"{path}: cannot tell the output format from '.{ext}' (use {names} or --format)")
+    return ext
+
+
 def run_reporting_errors(invoke):
     """Run ``invoke()``; an NprError becomes one ``npr: error:`` line and its exit code, any
     other exception one ``npr: internal error:`` line (exit 70) unless NPR_DEBUG is set."""

@@ -101,7 +101,6 @@ def crossing_events(pipe, tol: float | None = None):
 
     Returns a dict of arrays per event: piece, chain, u (chain parameter), delta (-1, 0, +1:
     what passing this crossing does to the piece's QI) and uncertain (decide by a ray)."""
-    from .pipeline import INTERSECTION_TOL_PX
     from .sweep import find_intersections
     from .visibility import chain_neighbours
 
@@ -112,9 +111,11 @@ def crossing_events(pipe, tol: float | None = None):
     counts = np.diff(pl.offsets) - 1
     closed = pl.closed
 
-    neighbours = chain_neighbours(proj)
-
-    ii, jj, ti, tj = find_intersections(a, b, INTERSECTION_TOL_PX if tol is None else tol, skip=neighbours)
+    if tol is None:  # the split stage's crossings: the sweep runs once per render
+        pipe.split
+        ii, jj, ti, tj = proj.intersections
+    else:
+        ii, jj, ti, tj = find_intersections(a, b, tol, skip=chain_neighbours(proj))
     p = np.concatenate([ii, jj])
     o = np.concatenate([jj, ii])
     tp = np.concatenate([ti, tj])

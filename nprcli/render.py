@@ -13,6 +13,7 @@ import numpy as np
 from . import __version__
 from .atomic import write_atomic
 from .camera import Camera, orbit_camera
+from .cli_options import format_of  # noqa: F401  (re-exported for callers of render)
 from .errors import NprError
 from .features import LINE_TYPES
 from .mesh import Mesh
@@ -69,15 +70,6 @@ def build_fills(style: Style, pipe: Pipeline, seed: int, plotter: bool) -> FillO
     """Run the fills the style asks for, in order (each is a stage of its own)."""
     from .fills import run_fills
     return run_fills(style, pipe, seed, plotter)
-
-
-def format_of(path: str, fmt: str | None) -> str:
-    if fmt:
-        return fmt
-    ext = Path(path).suffix.lower().lstrip(".")
-    if ext not in FORMATS:
-        raise NprError(f"{path}: cannot tell the output format from '.{ext}' (use .svg, .png, .json or --format)")
-    return ext
 
 
 def effective_style(req: RenderRequest) -> Style:

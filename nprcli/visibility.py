@@ -31,6 +31,7 @@ class Projected:
     xy: np.ndarray
     depth: np.ndarray
     coincident: tuple = None  # (i, j) piece pairs on one image line, set by split_points
+    intersections: tuple = None  # (ii, jj, ti, tj) image crossings of pieces, set by split_points
 
     def piece_arrays(self):
         """(piece start point (P,), piece chain (P,), local piece index (P,))."""
@@ -134,6 +135,7 @@ def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool =
 
     neighbours = chain_neighbours(proj)
     ii, jj, ti, tj = find_intersections(a, b, tol, skip=neighbours, brute_force=brute_force)
+    proj.intersections = (ii, jj, ti, tj)
     proj.coincident = collinear_pairs(a, b, ii, jj, max(tol, COINCIDENT_PX))
     br_chain = [chain[ii], chain[jj]]
     br_u = [local[ii] + ti, local[jj] + tj]

@@ -80,11 +80,8 @@ def test_flipped_faces_independent_set_exact():
     assert hausdorff(got[0].xy, ref[0].xy) < 0.5
 
 
-def test_flipped_faces_random_10_percent():
-    """icosphere(4) with a random 10% of faces reversed. What is reasonable: the renderer
-    already recognises winding flips per edge (edge_cos_dihedral), so an orientation-independent
-    result, one closed visible contour on the sphere, is the expectation (cleaning re-orients
-    the faces consistently and outward)."""
+def _render_randomly_flipped():
+    """icosphere(4) with a random 10% of faces reversed, and the clean one: (ref, got) strokes."""
     v, f = icosphere(4)
     rng = np.random.default_rng(0)
     ff = f.copy()
@@ -93,6 +90,15 @@ def test_flipped_faces_random_10_percent():
     cam = Camera(np.array([2.5, 1.2, 3.1]), np.zeros(3), UP_Y, 800, 800, fov_deg=35.0)
     ref, _ = render(mesh_of((v, f)), cam)
     got, _ = render(mesh_of((v, ff)), cam)
+    return ref, got
+
+
+def test_flipped_faces_random_10_percent():
+    """icosphere(4) with a random 10% of faces reversed. What is reasonable: the renderer
+    already recognises winding flips per edge (edge_cos_dihedral), so an orientation-independent
+    result, one closed visible contour on the sphere, is the expectation (cleaning re-orients
+    the faces consistently and outward)."""
+    ref, got = _render_randomly_flipped()
     assert_finite(got)  # no NaN whatever happens
     assert len(got) == 1 and got[0].closed and got[0].qi == 0, [(s.qi, s.closed, round(s.length(), 1)) for s in got]
     assert hausdorff(got[0].xy, ref[0].xy) < 0.5
@@ -101,14 +107,7 @@ def test_flipped_faces_random_10_percent():
 def test_flipped_faces_random_10_percent_no_nan_and_main_loop():
     """Same mesh: whatever spurious loops appear, no NaN, and the longest contour stroke still
     follows the sphere's contour (within 15 px, see above) over at least 95% of its points."""
-    v, f = icosphere(4)
-    rng = np.random.default_rng(0)
-    ff = f.copy()
-    sel = rng.random(len(f)) < 0.1
-    ff[sel] = ff[sel][:, ::-1]
-    cam = Camera(np.array([2.5, 1.2, 3.1]), np.zeros(3), UP_Y, 800, 800, fov_deg=35.0)
-    ref, _ = render(mesh_of((v, f)), cam)
-    got, _ = render(mesh_of((v, ff)), cam)
+    ref, got = _render_randomly_flipped()
     assert_finite(got)
     main = max(got, key=lambda s: s.length())
     assert main.length() > 0.95 * ref[0].length()

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .camera import Camera
+from .embree_upload import upload_triangles
 from .mesh import Mesh
 
 SELF_EPS = 2e-5      # t_far shrink and re-cast step, in units of the scene diagonal
@@ -27,11 +28,25 @@ class RayCaster:
         self.centre = 0.5 * (mesh.bounds[0] + mesh.bounds[1])
         self.scale = 1.0 / mesh.diagonal
         v = ((mesh.vertices - self.centre) * self.scale).astype(np.float32)
+        faces = mesh.faces.astype(np.int32)
         self.scene = rtcore_scene.EmbreeScene()
-        self._geometry = TriangleMesh(self.scene, v, mesh.faces.astype(np.int32))
+        if not (upload_triangles(self.scene, v, faces) and self._upload_checks_out(v, faces)):
+            self.scene = rtcore_scene.EmbreeScene()
+            self._geometry = TriangleMesh(self.scene, v, faces)
         self.rays_cast = 0
         self._vertex_face = np.zeros(len(mesh.vertices), np.int64)  # some face of each vertex
         self._vertex_face[mesh.faces.reshape(-1)] = np.repeat(np.arange(len(mesh.faces)), 3)
+
+    def _upload_checks_out(self, v: np.ndarray, faces: np.ndarray) -> bool:
+        """Cast one ray straight down onto the largest face (this also builds the BVH)."""
+        if len(faces) == 0:
+            return True
+        k = int(np.argmax(self.mesh.face_areas))
+        n = self.mesh.face_normals[k]
+        origin = (v[faces[k]].mean(axis=0) + 1e-3 * n)[None].astype(np.float32)
+        res = self.scene.run(origin, (-n)[None].astype(np.float32), dists=np.full(1, 2e-3, np.float32), output=1)
+        hit = int(res["primID"][0])
+        return hit == k or (hit >= 0 and abs(float(res["tfar"][0]) - 1e-3) < 1e-4)
 
     def to_local(self, p: np.ndarray) -> np.ndarray:
         return (p - self.centre) * self.scale

@@ -60,25 +60,21 @@ def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return first, inverse
 
 
-def orient_faces(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, int]:
+def orient_faces(vertices: np.ndarray, faces: np.ndarray, table=None) -> tuple[np.ndarray, int]:
     """Make the winding consistent across every manifold edge, per connected patch, and point
     closed patches outward (positive signed volume), open ones the way most faces already
     were. Returns (faces, number flipped). Non-manifold edges do not propagate orientation.
+    ``table`` is ``_edge_table(faces, len(vertices))`` when the caller has it already.
 
     A breadth-first walk over faces, only when some edge has both faces running it the same
     way (clean meshes pay one vectorized check)."""
     nf = len(faces)
+    if table is None:
+        table = _edge_table(faces, len(vertices))
+    _, _, counts, halves = table
     a = faces.reshape(-1)
-    b = faces[:, [1, 2, 0]].reshape(-1)
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    key = lo * (int(vertices.shape[0]) + 1) + hi
-    order = np.argsort(key, kind="stable")
-    sk = key[order]
-    new = np.concatenate([[True], sk[1:] != sk[:-1]])
-    gid = np.cumsum(new) - 1
-    counts = np.bincount(gid)
-    pair = np.flatnonzero(new & (counts[gid] == 2))
-    h0, h1 = order[pair], order[pair + 1]
+    pair = counts == 2
+    h0, h1 = halves[pair, 0], halves[pair, 1]
     same = a[h0] == a[h1]                    # both faces run the edge the same way: inconsistent
     if not same.any():
         return faces, 0
@@ -117,9 +113,8 @@ def orient_faces(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, i
     vol = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])) * sign
     patch_vol = np.bincount(patch, weights=vol, minlength=n_patch)
     patch_major = np.bincount(patch, weights=sign.astype(float), minlength=n_patch)
-    boundary = counts[gid] == 1
     open_patch = np.zeros(n_patch, bool)
-    open_patch[patch[order[boundary] // 3]] = True
+    open_patch[patch[halves[counts == 1, 0] // 3]] = True
     turn = np.where(open_patch, patch_major < 0, patch_vol < 0)
     final = np.where(turn[patch], -sign, sign)
     flip = final < 0
@@ -166,7 +161,8 @@ def _edge_table(f: np.ndarray, n_vertices: int):
 def _clean_object(o: RawObject):
     """One object's vertices (V, 3) and faces (F, 3) after dropping unreferenced vertices,
     welding seams, dropping degenerate and duplicate faces and orienting the winding; with its
-    CleanReport and the faces' edge cross products (F, 3) (twice their area, along the normal)."""
+    CleanReport, its edge table (see ``_edge_table``, local ids) and the faces' edge cross
+    products (F, 3) (twice their area, along the normal)."""
     r = CleanReport()
     f = o.faces
     used = np.flatnonzero(np.bincount(f.reshape(-1), minlength=len(o.vertices)))
@@ -183,10 +179,91 @@ def _clean_object(o: RawObject):
         first.sort()
         r.duplicate_faces_dropped = len(f) - len(first)
         f = f[first]
-    f, r.faces_reoriented = orient_faces(v, f)
+    table = _edge_table(f, len(v))        # shared by orientation and every later edge stage
+    f, r.faces_reoriented = orient_faces(v, f, table)
+    if r.faces_reoriented:
+        table = _edge_table(f, len(v))
     t = v[f]
-    cross = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])  # per object, on the cleaning threads
-    return v, f, r, cross
+    cross = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    return v, f, r, table, cross
+
+
+def unit_normals(cross: np.ndarray, area_epsilon: float) -> np.ndarray:
+    """(F, 3) unit normals from edge cross products (F, 3); zero rows where the face has no
+    area (never NaN)."""
+    length = np.sqrt(np.einsum("ij,ij->i", cross, cross))
+    ok = length > 2 * area_epsilon
+    out = np.zeros_like(cross)
+    np.divide(cross, length[:, None], out=out, where=ok[:, None])
+    return out
+
+
+def winding_flipped(faces: np.ndarray, halves: np.ndarray) -> np.ndarray:
+    """(E,) True where an edge's two faces traverse it in the same direction."""
+    two = halves[:, 1] >= 0
+    flat = faces.reshape(-1)
+    return two & (flat[halves[:, 0]] == flat[np.where(two, halves[:, 1], 0)])
+
+
+def cos_dihedral(normals: np.ndarray, flat: np.ndarray, edge_faces: np.ndarray,
+                 flipped: np.ndarray) -> np.ndarray:
+    """(E,) cosine of the angle between the two face normals (1 = flat); 1 for edges with one
+    face or a zero-area face. normals (F, 3), flat (F,) zero-area, edge_faces (E, 2),
+    flipped (E,) from ``winding_flipped`` (a winding flip looks like a 180-degree fold)."""
+    f0, f1 = edge_faces[:, 0], edge_faces[:, 1]
+    two = f1 >= 0
+    g0, g1 = f0[two], f1[two]
+    c = np.einsum("ij,ij->i", normals[g0], normals[g1])
+    c = np.where(flipped[two], -c, c)
+    cos = np.ones(len(edge_faces))
+    cos[two] = np.where(flat[g0] | flat[g1], 1.0, np.clip(c, -1.0, 1.0))
+    return cos
+
+
+class _Assembly:
+    """Joins cleaned objects into global arrays, filling each object's slice on the threads
+    that cleaned it: face normals, areas, edge table, dihedral cosines, vertex normal sums."""
+
+    def __init__(self, cleaned: list, area_epsilon: float):
+        self.cleaned, self.eps = cleaned, area_epsilon
+        nv = [len(c[0]) for c in cleaned]
+        nf = [len(c[1]) for c in cleaned]
+        ne = [len(c[3][0]) for c in cleaned]
+        self.v_off, self.f_off, self.e_off = (np.concatenate([[0], np.cumsum(n)]).astype(int) for n in (nv, nf, ne))
+        V, F, E = self.v_off[-1], self.f_off[-1], self.e_off[-1]
+        self.faces = np.empty((F, 3), np.int64)
+        self.cross = np.empty((F, 3))
+        self.areas = np.empty(F)
+        self.normals = np.empty((F, 3))
+        self.edges = np.empty((E, 2), np.int64)
+        self.face_edges = np.empty((F, 3), np.int64)
+        self.counts = np.empty(E, np.int64)
+        self.halves = np.empty((E, 2), np.int64)
+        self.edge_faces = np.empty((E, 2), np.int64)
+        self.flipped = np.empty(E, bool)
+        self.cos = np.empty(E)
+        self.vertex_sums = np.empty((V, 3))
+
+    def fill(self, i: int) -> None:
+        v, f, _, (edges, face_edges, counts, halves), cross = self.cleaned[i]
+        fs, es, vs = (slice(o[i], o[i + 1]) for o in (self.f_off, self.e_off, self.v_off))
+        self.faces[fs] = f + self.v_off[i]
+        self.cross[fs] = cross
+        areas = self.areas[fs]
+        np.multiply(np.sqrt(np.einsum("ij,ij->i", cross, cross)), 0.5, out=areas)
+        normals = unit_normals(cross, self.eps)
+        self.normals[fs] = normals
+        self.edges[es] = edges + self.v_off[i]
+        self.face_edges[fs] = face_edges + self.e_off[i]
+        self.counts[es] = counts
+        self.halves[es] = np.where(halves >= 0, halves + 3 * self.f_off[i], -1)
+        edge_faces = np.where(halves >= 0, halves // 3, -1)
+        self.edge_faces[es] = np.where(edge_faces >= 0, edge_faces + self.f_off[i], -1)
+        flipped = winding_flipped(f, halves)
+        self.flipped[es] = flipped
+        self.cos[es] = cos_dihedral(normals, areas <= self.eps, edge_faces, flipped)
+        self.vertex_sums[vs] = np.stack([sum(np.bincount(f[:, k], weights=cross[:, c], minlength=len(v))
+                                             for k in range(3)) for c in range(3)], axis=1)
 
 
 @dataclass
@@ -206,27 +283,41 @@ class Mesh:
 
     @classmethod
     def from_objects(cls, objects: list[RawObject]) -> "Mesh":
-        """Clean every object (two threads: numpy releases the GIL in its sorts) and join them."""
+        """Clean every object and join them. Objects are processed on two threads (numpy
+        releases the GIL in its sorts), and their view-independent per-face and per-edge
+        arrays are made there too, straight into the joined arrays."""
+        pool = None
         if len(objects) > 1:
             from concurrent.futures import ThreadPoolExecutor
-            with ThreadPoolExecutor(max_workers=2) as pool:
-                cleaned = list(pool.map(_clean_object, objects))
-        else:
-            cleaned = [_clean_object(o) for o in objects]
-        report = CleanReport()
-        verts, faces, owner = [], [], []
-        offset = 0
-        for i, (v, f, part, _) in enumerate(cleaned):
-            for name in ("welded", "degenerate_dropped", "duplicate_faces_dropped", "unreferenced_dropped",
-                         "faces_reoriented"):
-                setattr(report, name, getattr(report, name) + getattr(part, name))
-            verts.append(v)
-            faces.append(f + offset)
-            owner.append(np.full(len(f), i, np.int32))
-            offset += len(v)
-        mesh = cls(np.concatenate(verts), np.concatenate(faces).astype(np.int64),
-                   np.concatenate(owner), [o.name for o in objects], report)
-        mesh.__dict__["_face_cross"] = np.concatenate([c[3] for c in cleaned])  # the cached property
+            pool = ThreadPoolExecutor(max_workers=2)
+        run = pool.map if pool else map
+        try:
+            cleaned = list(run(_clean_object, objects))
+            report = CleanReport()
+            for part in (c[2] for c in cleaned):
+                for name in ("welded", "degenerate_dropped", "duplicate_faces_dropped", "unreferenced_dropped",
+                             "faces_reoriented"):
+                    setattr(report, name, getattr(report, name) + getattr(part, name))
+            nonempty = [c[0] for c in cleaned if len(c[0])]
+            if nonempty:
+                lo = np.min([v.min(0) for v in nonempty], axis=0)
+                hi = np.max([v.max(0) for v in nonempty], axis=0)
+                diagonal = float(np.linalg.norm(hi - lo)) or 1.0
+            else:
+                diagonal = 1.0
+            joined = _Assembly(cleaned, (diagonal * 1e-12) ** 2)
+            list(run(joined.fill, range(len(cleaned))))
+        finally:
+            if pool:
+                pool.shutdown()
+        vertices = np.concatenate([c[0] for c in cleaned]) if cleaned else np.zeros((0, 3))
+        owner = np.repeat(np.arange(len(cleaned), dtype=np.int32), np.diff(joined.f_off))
+        mesh = cls(vertices, joined.faces, owner, [o.name for o in objects], report)
+        d = mesh.__dict__  # the cached properties, already computed
+        d["_face_cross"], d["face_areas"], d["face_normals"] = joined.cross, joined.areas, joined.normals
+        d["_edge_table"] = (joined.edges, joined.face_edges, joined.counts, joined.halves)
+        d["edge_faces"], d["_winding_flipped"], d["edge_cos_dihedral"] = joined.edge_faces, joined.flipped, joined.cos
+        mesh.cache["vertex_normal_sums"] = joined.vertex_sums
         report.zero_area = int((mesh.face_areas <= mesh.area_epsilon).sum())
         return mesh
 
@@ -257,12 +348,7 @@ class Mesh:
     @cached_property
     def face_normals(self) -> np.ndarray:
         """(F, 3) unit normals; zero rows for zero-area faces (never NaN)."""
-        n = self._face_cross
-        length = np.linalg.norm(n, axis=1)
-        ok = length > 2 * self.area_epsilon
-        out = np.zeros_like(n)
-        out[ok] = n[ok] / length[ok, None]
-        return out
+        return unit_normals(self._face_cross, self.area_epsilon)
 
     @cached_property
     def face_centers(self) -> np.ndarray:
@@ -341,33 +427,16 @@ class Mesh:
 
     @cached_property
     def edge_cos_dihedral(self) -> np.ndarray:
-        """(E,) cosine of the angle between the two face normals (1 = flat); 1 for boundary edges.
-
-        Faces with inconsistent winding look like a 180-degree fold; we take |cos| there only when
-        the shared edge is traversed in the same direction by both faces (a winding flip).
-        """
-        f0, f1 = self.edge_faces[:, 0], self.edge_faces[:, 1]
-        two = f1 >= 0
-        cos = np.ones(len(self.edges))
-        n = self.face_normals
-        g0, g1 = f0[two], f1[two]
-        c = np.einsum("ij,ij->i", n[g0], n[g1])
-        flipped = self._winding_flipped[two]
-        c = np.where(flipped, -c, c)
-        flat = self.face_areas <= self.area_epsilon        # zero-area faces have no normal
-        degenerate = flat[g0] | flat[g1]
-        cos[two] = np.where(degenerate, 1.0, np.clip(c, -1.0, 1.0))
-        return cos
+        """(E,) cosine of the angle between the two face normals (1 = flat); 1 for boundary
+        edges. Where both faces traverse the edge the same way (a winding flip, which looks
+        like a 180-degree fold) the sign is turned around."""
+        return cos_dihedral(self.face_normals, self.face_areas <= self.area_epsilon, self.edge_faces,
+                            self._winding_flipped)
 
     @cached_property
     def _winding_flipped(self) -> np.ndarray:
         """(E,) True where the two faces traverse the shared edge in the same direction."""
-        h = self.edge_halfedges
-        two = h[:, 1] >= 0
-        flat = self.faces.reshape(-1)
-        start0 = flat[h[:, 0]]
-        start1 = flat[np.where(two, h[:, 1], 0)]
-        return two & (start0 == start1)
+        return winding_flipped(self.faces, self.edge_halfedges)
 
     def crease_edges(self, angle_deg: float, contrast: float = 0.0) -> np.ndarray:
         """Ids of two-face edges whose dihedral angle exceeds ``angle_deg``.
@@ -404,8 +473,11 @@ class Mesh:
             label = self._corner_groups(np.flatnonzero(smooth))
         if per_vertex:  # sum each face's normal into its three vertices, no repeated copy
             n_v = len(self.vertices)
-            sums = np.stack([sum(np.bincount(self.faces[:, k], weights=fn[:, c], minlength=n_v) for k in range(3))
-                             for c in range(3)], axis=1)
+            sums = self.cache.get("vertex_normal_sums")
+            if sums is None or len(sums) != n_v:
+                sums = np.stack([sum(np.bincount(self.faces[:, k], weights=fn[:, c], minlength=n_v)
+                                     for k in range(3)) for c in range(3)], axis=1)
+            sums = sums.copy()
         else:
             sums = scatter_add(label, np.repeat(fn, 3, axis=0), label.max() + 1)
         length = np.linalg.norm(sums, axis=1)

@@ -52,6 +52,7 @@ def _library():
     lib.rtcAttachGeometry.restype, lib.rtcAttachGeometry.argtypes = ctypes.c_uint, [vp, vp]
     lib.rtcReleaseGeometry.argtypes = [vp]
     lib.rtcReleaseDevice.argtypes = [vp]
+    lib.rtcCommitScene.argtypes = [vp]
     return lib
 
 
@@ -77,8 +78,8 @@ def _fill(pointer: int, ctype, values: np.ndarray) -> None:
 
 def upload_triangles(scene, vertices: np.ndarray, faces: np.ndarray) -> bool:
     """Attach vertices (V, 3) float32 and faces (F, 3) int32 to ``scene`` as one triangle
-    geometry (geomID 0). Returns False, having changed nothing, when the fast path is not
-    available."""
+    geometry (geomID 0) and build the BVH. Returns False, having changed nothing, when the
+    fast path is not available."""
     try:
         lib = _library()
     except OSError:
@@ -103,4 +104,6 @@ def upload_triangles(scene, vertices: np.ndarray, faces: np.ndarray) -> bool:
     lib.rtcCommitGeometry(geometry)
     lib.rtcAttachGeometry(handle, geometry)
     lib.rtcReleaseGeometry(geometry)
+    lib.rtcCommitScene(handle)  # the BVH build; ctypes lets go of the GIL meanwhile
+    scene.is_committed = 1
     return True

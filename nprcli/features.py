@@ -87,22 +87,26 @@ def corner_view_dot(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> n
     return d
 
 
-def face_front(mesh: Mesh, camera: Camera) -> np.ndarray:
-    """(F,) +1 front-facing, -1 back-facing, 0 for zero-area faces. (n·(C − x) is the same for
-    every x on the face's plane: its first corner serves, no centroid needed.) Cached per view:
-    silhouettes, edge features and the random search all ask."""
+def face_front(mesh: Mesh, camera: Camera, faces: np.ndarray | None = None) -> np.ndarray:
+    """(F,) +1 front-facing, -1 back-facing, 0 for zero-area faces (or (K,) for the given face
+    ids). n·(C − x) is the same for every x on the face's plane: its first corner serves, no
+    centroid needed. Cached per view: silhouettes, edge features and the random search all ask;
+    a few faces asked for before that are computed alone."""
     view_key = (tuple(camera.eye), tuple(camera.forward), camera.ortho)
     hit = mesh.cache.get("face_front")
     if hit is not None and hit[0] == view_key:
-        return hit[1]
+        return hit[1] if faces is None else hit[1][faces]
+    if faces is not None and 8 * len(faces) < len(mesh.faces):
+        return _face_front(mesh, camera, faces)
     front = _face_front(mesh, camera)
     mesh.cache["face_front"] = (view_key, front)
-    return front
+    return front if faces is None else front[faces]
 
 
-def _face_front(mesh: Mesh, camera: Camera) -> np.ndarray:
-    view = camera.view_vectors(mesh.vertices[mesh.faces[:, 0]])
-    return np.sign(_dot3(mesh.face_normals, view)).astype(np.int8)
+def _face_front(mesh: Mesh, camera: Camera, faces: np.ndarray | None = None) -> np.ndarray:
+    f = mesh.faces if faces is None else mesh.faces[faces]
+    n = mesh.face_normals if faces is None else mesh.face_normals[faces]
+    return np.sign(_dot3(n, camera.view_vectors(mesh.vertices[f[:, 0]]))).astype(np.int8)
 
 
 def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> Segments:
@@ -171,15 +175,23 @@ def _smooth_edge_mask(mesh: Mesh, corner_normals: np.ndarray, edges: np.ndarray 
     return two & np.all(cn[a0] == cn[a1], axis=1) & np.all(cn[b0] == cn[b1], axis=1)
 
 
-def silhouette_edges(mesh: Mesh, camera: Camera) -> np.ndarray:
-    """Ids of two-face edges between a front-facing and a back-facing face."""
-    front = face_front(mesh, camera)
-    f0, f1 = mesh.edge_faces[:, 0], mesh.edge_faces[:, 1]
+def silhouette_edges(mesh: Mesh, camera: Camera, edges: np.ndarray | None = None) -> np.ndarray:
+    """Ids of two-face edges between a front-facing and a back-facing face (among ``edges``
+    when given)."""
+    ef = mesh.edge_faces if edges is None else mesh.edge_faces[edges]
+    f0, f1 = ef[:, 0], ef[:, 1]
     two = f1 >= 0
-    a = front[f0]
-    b = np.where(two, front[np.maximum(f1, 0)], 0)
-    b = np.where(mesh._winding_flipped, -b, b)  # a winding flip turns the far face's sign around
-    return np.flatnonzero(two & (a * b < 0))
+    f1 = np.where(two, f1, f0)
+    if edges is None:
+        front = face_front(mesh, camera)
+        a, b = front[f0], front[f1]
+    else:
+        both = face_front(mesh, camera, np.concatenate([f0, f1]))
+        a, b = both[:len(f0)], both[len(f0):]
+    flipped = mesh._winding_flipped if edges is None else mesh._winding_flipped[edges]
+    b = np.where(flipped, -b, b)  # a winding flip turns the far face's sign around
+    hit = np.flatnonzero(two & (a * b < 0))
+    return hit if edges is None else edges[hit]
 
 
 def edge_segments(mesh: Mesh, edges: np.ndarray, kind: str, camera: Camera) -> Segments:
@@ -194,6 +206,6 @@ def edge_segments(mesh: Mesh, edges: np.ndarray, kind: str, camera: Camera) -> S
     code = TYPE_CODE[kind]
     verts = np.concatenate([e, np.full((len(e), 1), -1)], axis=1)
     keys = e + (code + 1) * (1 << 40)  # disjoint from contour keys and other types
-    front = face_front(mesh, camera)[f0] > 0
+    front = face_front(mesh, camera, f0) > 0
     return Segments(p, np.stack([n, n], axis=1), np.full(len(e), code, np.int8), f0, verts, keys,
                     front)

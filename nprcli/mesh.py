@@ -188,10 +188,15 @@ def _clean_object(o: RawObject):
     return v, f, r, table, cross
 
 
+def row_norm(a: np.ndarray) -> np.ndarray:
+    """(N,) lengths of (N, 3) rows, in a fixed evaluation order (the same bits everywhere)."""
+    return np.sqrt(a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1] + a[:, 2] * a[:, 2])
+
+
 def unit_normals(cross: np.ndarray, area_epsilon: float) -> np.ndarray:
     """(F, 3) unit normals from edge cross products (F, 3); zero rows where the face has no
     area (never NaN)."""
-    length = np.sqrt(np.einsum("ij,ij->i", cross, cross))
+    length = row_norm(cross)
     ok = length > 2 * area_epsilon
     out = np.zeros_like(cross)
     np.divide(cross, length[:, None], out=out, where=ok[:, None])
@@ -213,7 +218,8 @@ def cos_dihedral(normals: np.ndarray, flat: np.ndarray, edge_faces: np.ndarray,
     f0, f1 = edge_faces[:, 0], edge_faces[:, 1]
     two = f1 >= 0
     g0, g1 = f0[two], f1[two]
-    c = np.einsum("ij,ij->i", normals[g0], normals[g1])
+    a, b = normals[g0], normals[g1]
+    c = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
     c = np.where(flipped[two], -c, c)
     cos = np.ones(len(edge_faces))
     cos[two] = np.where(flat[g0] | flat[g1], 1.0, np.clip(c, -1.0, 1.0))
@@ -250,7 +256,7 @@ class _Assembly:
         self.faces[fs] = f + self.v_off[i]
         self.cross[fs] = cross
         areas = self.areas[fs]
-        np.multiply(np.sqrt(np.einsum("ij,ij->i", cross, cross)), 0.5, out=areas)
+        np.multiply(row_norm(cross), 0.5, out=areas)
         normals = unit_normals(cross, self.eps)
         self.normals[fs] = normals
         self.edges[es] = edges + self.v_off[i]
@@ -343,7 +349,7 @@ class Mesh:
 
     @cached_property
     def face_areas(self) -> np.ndarray:
-        return 0.5 * np.linalg.norm(self._face_cross, axis=1)
+        return 0.5 * row_norm(self._face_cross)
 
     @cached_property
     def face_normals(self) -> np.ndarray:
@@ -443,16 +449,22 @@ class Mesh:
 
         With ``contrast`` > 0 an edge must also be that many times sharper than every
         non-crease edge of its two faces: a CAD crease stands out from flat neighbours, while a
-        scan's noise bends its neighbours almost as much.
+        scan's noise bends its neighbours almost as much. Only the candidates' faces are looked
+        at, so a smooth dense mesh costs one comparison per edge.
         """
-        cand = self.edge_cos_dihedral < np.cos(np.radians(angle_deg))
-        if contrast <= 0 or not cand.any():
-            return np.flatnonzero(cand)
-        angle = np.arccos(self.edge_cos_dihedral)
-        calm = np.where(cand, 0.0, angle)[self.face_edges].max(axis=1)   # (F,)
-        f0, f1 = self.edge_faces[:, 0], self.edge_faces[:, 1]
-        around = np.maximum(calm[f0], np.where(f1 >= 0, calm[np.maximum(f1, 0)], 0.0))
-        return np.flatnonzero(cand & (angle >= contrast * around))
+        cos = self.edge_cos_dihedral
+        limit = np.cos(np.radians(angle_deg))
+        cand = np.flatnonzero(cos < limit)
+        if contrast <= 0 or not len(cand):
+            return cand
+
+        def calm(faces: np.ndarray) -> np.ndarray:  # sharpest non-candidate edge of each face
+            c = cos[self.face_edges[faces]]
+            return np.arccos(np.where(c < limit, 1.0, c)).max(axis=1)
+
+        f0, f1 = self.edge_faces[cand, 0], self.edge_faces[cand, 1]
+        around = np.maximum(calm(f0), np.where(f1 >= 0, calm(np.maximum(f1, 0)), 0.0))
+        return cand[np.arccos(cos[cand]) >= contrast * around]
 
     # --- normals -------------------------------------------------------------------------
     def corner_normals(self, split_edges: np.ndarray | None = None) -> np.ndarray:
@@ -462,36 +474,30 @@ class Mesh:
         boundary or non-manifold edges, so a CAD part's flat faces keep flat normals.
         """
         nf, fn = len(self.faces), self._face_cross  # area-weighted
-        corner_vertex = self.faces.reshape(-1)
         smooth = self.edge_face_count == 2
         if split_edges is not None and len(split_edges):
             smooth[split_edges] = False
         per_vertex = smooth.all() or (split_edges is None or not len(split_edges))
-        if per_vertex:
-            label = corner_vertex + 0  # one group per vertex
-        else:
-            label = self._corner_groups(np.flatnonzero(smooth))
         if per_vertex:  # sum each face's normal into its three vertices, no repeated copy
             n_v = len(self.vertices)
             sums = self.cache.get("vertex_normal_sums")
             if sums is None or len(sums) != n_v:
                 sums = np.stack([sum(np.bincount(self.faces[:, k], weights=fn[:, c], minlength=n_v)
                                      for k in range(3)) for c in range(3)], axis=1)
-            sums = sums.copy()
+            label = self.faces
         else:
-            sums = scatter_add(label, np.repeat(fn, 3, axis=0), label.max() + 1)
-        length = np.linalg.norm(sums, axis=1)
+            label = self._corner_groups(np.flatnonzero(smooth)).reshape(nf, 3)
+            sums = scatter_add(label.reshape(-1), np.repeat(fn, 3, axis=0), label.max() + 1)
+        length = row_norm(sums)
         ok = length > 0
-        sums[ok] /= length[ok, None]
-        out = sums[label]
-        # corners whose group has no area (all faces degenerate): use any face normal, else +z
-        bad = ~ok[label]
-        if bad.any():
-            fallback = np.repeat(self.face_normals, 3, axis=0)[bad]
+        sums = np.divide(sums, length[:, None], out=np.zeros_like(sums), where=ok[:, None])
+        out = sums[label]                        # (F, 3, 3)
+        if not ok.all():  # corners whose group has no area (all faces degenerate): any face normal, else +z
+            bad = ~ok[label]
+            fallback = np.repeat(self.face_normals[:, None], 3, axis=1)[bad]
             fallback[np.abs(fallback).sum(1) == 0] = (0.0, 0.0, 1.0)
             out[bad] = fallback
-        out = out.reshape(nf, 3, 3)
-        if per_vertex and not bad.any() and len(sums) == len(self.vertices):
+        elif per_vertex:
             # the corners are vertex normals: per-vertex work suffices (features.corner_view_dot)
             self.cache["per_vertex_normals"] = (out, sums)
         return out

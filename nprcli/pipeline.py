@@ -165,7 +165,9 @@ class Pipeline:
     def crease_silhouettes(self) -> np.ndarray:
         """Silhouette edges along creases: where normals are split no smooth contour can run, so
         these are the outline of faceted parts (and always occlude)."""
-        return np.intersect1d(self.silhouettes, self.surface_creases, assume_unique=True)
+        if "silhouettes" in self.__dict__ or self.features.silhouette_search == "random":
+            return np.intersect1d(self.silhouettes, self.surface_creases, assume_unique=True)
+        return ft.silhouette_edges(self.surface, self.camera, self.surface_creases)
 
     def _edge_ids(self, kind: str, drawn: bool) -> np.ndarray:
         if kind == "boundary":

@@ -21,13 +21,57 @@ def _weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarr
     lo, hi = vertices.min(0), vertices.max(0)
     diag = float(np.linalg.norm(hi - lo)) or 1.0
     q = np.round((vertices - lo) / (diag * WELD_RELATIVE)).astype(np.int64)
-    first, inverse = unique_rows(q)
+    first, inverse = _same_rows(q)
     order = np.argsort(first, kind="stable")  # keep first-seen order: deterministic and stable ids
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
     used_vertices = vertices[first[order]]
     new_faces = rank[inverse][faces]
     return used_vertices, new_faces, len(vertices) - len(used_vertices)
+
+
+_H1, _H2 = np.uint64(0x9E3779B97F4A7C15), np.uint64(0xC2B2AE3D27D4EB4F)
+
+
+def _same_rows(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Groups of equal rows of (N, 3) ints, in no particular group order: (first index of each
+    group, group of each row). Rows too wide to pack into one int64 are hashed into one, and
+    the grouping is checked row by row (``unique_rows`` if a hash ever collides)."""
+    if len(q) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    u = q.astype(np.uint64)
+    h = ((u[:, 0] * _H1 ^ u[:, 1]) * _H2 ^ u[:, 2]).view(np.int64)
+    _, first, inverse = np.unique(h, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    if np.array_equal(q[first][inverse], q):
+        return first, inverse
+    return unique_rows(q)
+
+
+def _distinct_faces(f: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Ids (ascending) of the first of each set of faces on the same three vertices."""
+    a, b, c = f[:, 0], f[:, 1], f[:, 2]
+    lo, hi = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
+    n = n_vertices + 1
+    if n ** 3 < 2 ** 62:  # one sort of packed keys says whether any face repeats
+        key = np.sort((lo * n + (a + b + c - lo - hi)) * n + hi)
+        if not (key[1:] == key[:-1]).any():
+            return np.arange(len(f))
+    first, _ = unique_rows(np.sort(f, axis=1))
+    first.sort()
+    return first
+
+
+def face_cross(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(F, 3) edge cross products (p1 - p0) x (p2 - p0): twice the area, along the normal
+    (the same bits as np.cross, without its temporaries)."""
+    p0 = vertices[faces[:, 0]]
+    e1, e2 = vertices[faces[:, 1]] - p0, vertices[faces[:, 2]] - p0
+    out = np.empty_like(e1)
+    out[:, 0] = e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1]
+    out[:, 1] = e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2]
+    out[:, 2] = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    return out
 
 
 def scatter_add(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
@@ -175,17 +219,15 @@ def _clean_object(o: RawObject):
     r.degenerate_dropped = int((~ok).sum())
     f = f[ok]
     if len(f):
-        first, _ = unique_rows(np.sort(f, axis=1))
-        first.sort()
+        first = _distinct_faces(f, len(v))
         r.duplicate_faces_dropped = len(f) - len(first)
-        f = f[first]
+        if r.duplicate_faces_dropped:
+            f = f[first]
     table = _edge_table(f, len(v))        # shared by orientation and every later edge stage
     f, r.faces_reoriented = orient_faces(v, f, table)
     if r.faces_reoriented:
         table = _edge_table(f, len(v))
-    t = v[f]
-    cross = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
-    return v, f, r, table, cross
+    return v, f, r, table, face_cross(v, f)
 
 
 def row_norm(a: np.ndarray) -> np.ndarray:
@@ -344,8 +386,7 @@ class Mesh:
     # --- per face ------------------------------------------------------------------------
     @cached_property
     def _face_cross(self) -> np.ndarray:
-        v = self.vertices[self.faces]
-        return np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+        return face_cross(self.vertices, self.faces)
 
     @cached_property
     def face_areas(self) -> np.ndarray:

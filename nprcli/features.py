@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .camera import Camera
+from .corners import CornerNormals
 from .mesh import Mesh
 
 LINE_TYPES = ("contour", "silhouette", "boundary", "crease", "intersection", "suggestive",
@@ -78,9 +79,9 @@ def corner_view_dot(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> n
     hit = mesh.cache.get("corner_view_dot")   # one entry: a frame sequence does not pile up
     if hit is not None and hit[0] is corner_normals and hit[1] == view:
         return hit[2]
-    pv = mesh.cache.get("per_vertex_normals")
-    if pv is not None and pv[0] is corner_normals:  # same numbers per corner, a third of the work
-        d = _dot3(pv[1], camera.view_vectors(mesh.vertices))[mesh.faces]
+    if isinstance(corner_normals, CornerNormals):  # once per corner group: the same numbers
+        cn = corner_normals
+        d = cn.view_dot(_dot3(cn.table, camera.view_vectors(mesh.vertices[cn.vertex])))
     else:
         d = _dot3(corner_normals, camera.view_vectors(mesh.vertices[mesh.faces]))
     mesh.cache["corner_view_dot"] = (corner_normals, view, d)
@@ -162,7 +163,6 @@ def _smooth_edge_mask(mesh: Mesh, corner_normals: np.ndarray, edges: np.ndarray 
     h = mesh.edge_halfedges if edges is None else mesh.edge_halfedges[edges]
     two = h[:, 1] >= 0
     h0, h1 = h[:, 0], np.where(two, h[:, 1], h[:, 0])
-    cn = corner_normals.reshape(-1, 3)
     flat = mesh.faces.reshape(-1)
 
     def nxt(hh):  # the half-edge's end corner
@@ -172,6 +172,16 @@ def _smooth_edge_mask(mesh: Mesh, corner_normals: np.ndarray, edges: np.ndarray 
     same_dir = flat[h1] == flat[a0]
     a1 = np.where(same_dir, h1, nxt(h1))
     b1 = np.where(same_dir, nxt(h1), h1)
+    if isinstance(corner_normals, CornerNormals):  # same group: same normal, no need to look
+        lab = corner_normals.label.reshape(-1)
+        same_a, same_b = lab[a0] == lab[a1], lab[b0] == lab[b1]
+        rest = np.flatnonzero(two & ~(same_a & same_b))
+        if len(rest):
+            cr = corner_normals.corners
+            same_a[rest] = np.all(cr(a0[rest]) == cr(a1[rest]), axis=1)
+            same_b[rest] = np.all(cr(b0[rest]) == cr(b1[rest]), axis=1)
+        return two & same_a & same_b
+    cn = np.asarray(corner_normals).reshape(-1, 3)
     return two & np.all(cn[a0] == cn[a1], axis=1) & np.all(cn[b0] == cn[b1], axis=1)
 
 

@@ -11,6 +11,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .corners import CornerNormals
 from .mesh_io import RawObject
 
 WELD_RELATIVE = 1e-9  # weld grid, relative to the bounding-box diagonal: seams and exact duplicates only
@@ -508,40 +509,40 @@ class Mesh:
         return cand[np.arccos(cos[cand]) >= contrast * around]
 
     # --- normals -------------------------------------------------------------------------
-    def corner_normals(self, split_edges: np.ndarray | None = None) -> np.ndarray:
-        """(F, 3, 3) unit normal at each face corner.
+    def corner_normals(self, split_edges: np.ndarray | None = None) -> CornerNormals:
+        """Unit normal at each face corner (indexes like an (F, 3, 3) array).
 
         Area-weighted vertex normals, but not averaged across ``split_edges`` (crease edge ids),
         boundary or non-manifold edges, so a CAD part's flat faces keep flat normals.
         """
         nf, fn = len(self.faces), self._face_cross  # area-weighted
-        smooth = self.edge_face_count == 2
-        if split_edges is not None and len(split_edges):
-            smooth[split_edges] = False
-        per_vertex = smooth.all() or (split_edges is None or not len(split_edges))
-        if per_vertex:  # sum each face's normal into its three vertices, no repeated copy
+        if split_edges is None or not len(split_edges):  # one group per vertex
             n_v = len(self.vertices)
             sums = self.cache.get("vertex_normal_sums")
             if sums is None or len(sums) != n_v:
                 sums = np.stack([sum(np.bincount(self.faces[:, k], weights=fn[:, c], minlength=n_v)
                                      for k in range(3)) for c in range(3)], axis=1)
-            label = self.faces
+            label, vertex = self.faces, np.arange(n_v)
         else:
-            label = self._corner_groups(np.flatnonzero(smooth)).reshape(nf, 3)
-            sums = scatter_add(label.reshape(-1), np.repeat(fn, 3, axis=0), label.max() + 1)
+            smooth = self.edge_face_count == 2
+            smooth[split_edges] = False
+            flat_label = self._corner_groups(np.flatnonzero(smooth))
+            label = flat_label.reshape(nf, 3)
+            n_groups = int(flat_label.max()) + 1
+            sums = scatter_add(flat_label, np.repeat(fn, 3, axis=0), n_groups)
+            vertex = np.zeros(n_groups, np.int64)
+            vertex[flat_label] = self.faces.reshape(-1)
         length = row_norm(sums)
         ok = length > 0
-        sums = np.divide(sums, length[:, None], out=np.zeros_like(sums), where=ok[:, None])
-        out = sums[label]                        # (F, 3, 3)
-        if not ok.all():  # corners whose group has no area (all faces degenerate): any face normal, else +z
-            bad = ~ok[label]
-            fallback = np.repeat(self.face_normals[:, None], 3, axis=1)[bad]
+        table = np.divide(sums, length[:, None], out=np.zeros_like(sums), where=ok[:, None])
+        if not ok.all():  # groups with no area (all faces degenerate): some face's normal, else +z
+            bad = np.flatnonzero(~ok)
+            some_face = np.zeros(len(table), np.int64)
+            some_face[label.reshape(-1)] = np.repeat(np.arange(nf), 3)
+            fallback = self.face_normals[some_face[bad]]
             fallback[np.abs(fallback).sum(1) == 0] = (0.0, 0.0, 1.0)
-            out[bad] = fallback
-        elif per_vertex:
-            # the corners are vertex normals: per-vertex work suffices (features.corner_view_dot)
-            self.cache["per_vertex_normals"] = (out, sums)
-        return out
+            table[bad] = fallback
+        return CornerNormals(table, label, vertex)
 
     def _corner_groups(self, smooth_edges: np.ndarray) -> np.ndarray:
         """Label corners so that corners of one vertex joined across smooth edges share a label."""

@@ -70,8 +70,28 @@ def _dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
-def corner_view_dot(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> np.ndarray:
-    """(F, 3) d = n·(C − x) at every face corner (perspective) or n·v (orthographic).
+class CornerViewDots:
+    """d = n·(C − x) at the face corners, kept per corner group when the normals are
+    (values (G,), label (F, 3)), else per corner (values (F, 3), label None)."""
+
+    def __init__(self, values: np.ndarray, label: np.ndarray | None = None):
+        self.values, self.label = values, label
+        self._side = None
+
+    def at(self, index) -> np.ndarray:
+        """d at corners, indexed like an (F, 3) array: ``at(faces)``, ``at((faces, k))``."""
+        return self.values[index] if self.label is None else self.values[self.label[index]]
+
+    @property
+    def side(self) -> np.ndarray:
+        """(F, 3) bool s = [d >= 0], the sign rule every contour test uses."""
+        if self._side is None:
+            self._side = self.values >= 0 if self.label is None else (self.values >= 0)[self.label]
+        return self._side
+
+
+def corner_view_dot(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> CornerViewDots:
+    """d = n·(C − x) at every face corner (perspective) or n·v (orthographic).
 
     Computed once per (mesh, normals, camera): refinement's contour test and the contour
     extraction share it when refinement leaves the mesh as it is."""
@@ -81,9 +101,9 @@ def corner_view_dot(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> n
         return hit[2]
     if isinstance(corner_normals, CornerNormals):  # once per corner group: the same numbers
         cn = corner_normals
-        d = cn.view_dot(_dot3(cn.table, camera.view_vectors(mesh.vertices[cn.vertex])))
+        d = CornerViewDots(_dot3(cn.table, camera.view_vectors(mesh.vertices[cn.vertex])), cn.label)
     else:
-        d = _dot3(corner_normals, camera.view_vectors(mesh.vertices[mesh.faces]))
+        d = CornerViewDots(_dot3(corner_normals, camera.view_vectors(mesh.vertices[mesh.faces])))
     mesh.cache["corner_view_dot"] = (corner_normals, view, d)
     return d
 
@@ -118,8 +138,8 @@ def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> 
     computed from the edge's lower vertex id, so both faces of an edge give identical bits.
     """
     f = mesh.faces
-    d = corner_view_dot(mesh, corner_normals, camera)       # (F, 3)
-    s = d >= 0
+    d = corner_view_dot(mesh, corner_normals, camera)
+    s = d.side                                              # (F, 3)
     change = s != np.roll(s, -1, axis=1)                    # edge k = (corner k, corner k+1)
     faces = np.flatnonzero(change.any(axis=1))
     if len(faces) == 0:
@@ -137,7 +157,7 @@ def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> 
         swap = vi > vj                                      # canonical direction: lower id first
         a = np.where(swap, j, i)
         b = np.where(swap, i, j)
-        da, db = d[faces, a], d[faces, b]
+        da, db = d.at((faces, a)), d.at((faces, b))
         t = da / (da - db)                                  # signs differ: |da - db| >= |db| > 0
         xa, xb = x[rows, a], x[rows, b]
         na, nb = corner_normals[faces, a], corner_normals[faces, b]

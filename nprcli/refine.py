@@ -65,24 +65,34 @@ def pn_edge_midpoint(p0, p1, n0, n1):
 def contour_faces(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> np.ndarray:
     """(F,) bool: faces whose corner signs of d = n·(C − x) differ."""
     from .features import corner_view_dot
-    s = corner_view_dot(mesh, corner_normals, camera) >= 0
+    s = corner_view_dot(mesh, corner_normals, camera).side
     return s.any(axis=1) & ~s.all(axis=1)
 
 
 def edge_error_px(mesh: Mesh, corner_normals: np.ndarray, camera: Camera, faces=None) -> np.ndarray:
     """(F, 3) image-space distance (px) between the PN and the flat midpoint of each face edge
-    (for the given face ids; corner_normals then belongs to those faces)."""
+    (for the given face ids; corner_normals then belongs to those faces).
+
+    The PN midpoint is the flat one moved by -(w01 n0 + w10 n1) / 8, with w01 = (p1 - p0)·n0
+    and w10 = (p0 - p1)·n1 (see pn_edge_midpoint); steep edges do not move."""
     f = mesh.faces if faces is None else mesh.faces[faces]
     p = mesh.vertices[f]
+    n = np.asarray(corner_normals)
     err = np.zeros(f.shape)
     for k in range(3):
         j = (k + 1) % 3
-        mid, _ = pn_edge_midpoint(p[:, k], p[:, j], corner_normals[:, k], corner_normals[:, j])
-        flat = 0.5 * (p[:, k] + p[:, j])
-        dist = np.linalg.norm(mid - flat, axis=1)
+        p0, p1, n0, n1 = p[:, k], p[:, j], n[:, k], n[:, j]
+        d = p1 - p0
+        length = np.sqrt(np.einsum("ij,ij->i", d, d))
+        w01 = np.einsum("ij,ij->i", d, n0)
+        w10 = -np.einsum("ij,ij->i", d, n1)
+        dist = np.linalg.norm(w01[:, None] * n0 + w10[:, None] * n1, axis=1) / 8.0
+        steep = (np.abs(w01) > MAX_EDGE_SLOPE * length) | (np.abs(w10) > MAX_EDGE_SLOPE * length)
+        dist[steep] = 0.0
         if camera.ortho:
             err[:, k] = dist * camera.pixel_scale
         else:
+            flat = 0.5 * (p0 + p1)
             depth = np.maximum(camera.to_camera(flat)[:, 2], 1e-12 * mesh.diagonal)
             err[:, k] = dist * camera.focal / depth
     return err
@@ -152,8 +162,7 @@ def _face_errors(mesh: Mesh, cn: np.ndarray, camera: Camera, faces: np.ndarray) 
         return np.zeros(0)
     err = edge_error_px(mesh, cn[faces], camera, faces)
     fe = mesh.face_edges[faces]
-    used, inv = np.unique(fe, return_inverse=True)
-    smooth = _smooth_edges(mesh, cn, used)[inv.reshape(fe.shape)]
+    smooth = _smooth_edges(mesh, cn, fe.reshape(-1)).reshape(fe.shape)
     return np.where(smooth, err, 0.0).max(axis=1)
 
 

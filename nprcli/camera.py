@@ -75,6 +75,16 @@ class Camera:
             return np.broadcast_to(-self.forward, p.shape)
         return self.eye - p
 
+    def view_dot(self, n: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """(N,) n · view_vectors(p) for (N, 3) n and p, with the same bits as ``_dot3`` of the
+        two, but one component at a time (no (N, 3) temporary)."""
+        out = None
+        for k in range(3):
+            b = -self.forward[k] if self.ortho else self.eye[k] - p[:, k]
+            term = n[:, k] * b
+            out = term if out is None else np.add(out, term, out=out)
+        return out
+
     def ray_origins(self, p: np.ndarray, back_off: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Rays from the eye (or the ortho image plane ``back_off`` behind p) toward points p.
 

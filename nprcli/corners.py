@@ -18,8 +18,9 @@ class CornerNormals:
     ``cn[faces]`` is (K, 3, 3), ``cn[faces, k]`` is (K, 3), ``np.asarray(cn)`` is (F, 3, 3).
     """
 
-    def __init__(self, table: np.ndarray, label: np.ndarray, vertex: np.ndarray):
+    def __init__(self, table: np.ndarray, label: np.ndarray, vertex: np.ndarray, per_vertex: bool = False):
         self.table, self.label, self.vertex = table, label, vertex
+        self.per_vertex = per_vertex  # one group per vertex, in vertex order (vertex = arange)
 
     @property
     def shape(self) -> tuple[int, int, int]:

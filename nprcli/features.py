@@ -101,7 +101,8 @@ def corner_view_dot(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> C
         return hit[2]
     if isinstance(corner_normals, CornerNormals):  # once per corner group: the same numbers
         cn = corner_normals
-        d = CornerViewDots(_dot3(cn.table, camera.view_vectors(mesh.vertices[cn.vertex])), cn.label)
+        p = mesh.vertices if cn.per_vertex else mesh.vertices[cn.vertex]
+        d = CornerViewDots(camera.view_dot(cn.table, p), cn.label)
     else:
         d = CornerViewDots(_dot3(corner_normals, camera.view_vectors(mesh.vertices[mesh.faces])))
     mesh.cache["corner_view_dot"] = (corner_normals, view, d)
@@ -126,8 +127,8 @@ def face_front(mesh: Mesh, camera: Camera, faces: np.ndarray | None = None) -> n
 
 def _face_front(mesh: Mesh, camera: Camera, faces: np.ndarray | None = None) -> np.ndarray:
     f = mesh.faces if faces is None else mesh.faces[faces]
-    n = mesh.face_normals if faces is None else mesh.face_normals[faces]
-    return np.sign(_dot3(n, camera.view_vectors(mesh.vertices[f[:, 0]]))).astype(np.int8)
+    n = mesh.face_normals if faces is None else mesh.normals_of(faces)
+    return np.sign(camera.view_dot(n, mesh.vertices[f[:, 0]])).astype(np.int8)
 
 
 def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> Segments:
@@ -140,11 +141,11 @@ def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> 
     f = mesh.faces
     d = corner_view_dot(mesh, corner_normals, camera)
     s = d.side                                              # (F, 3)
-    change = s != np.roll(s, -1, axis=1)                    # edge k = (corner k, corner k+1)
-    faces = np.flatnonzero(change.any(axis=1))
+    faces = np.flatnonzero((s[:, 0] != s[:, 1]) | (s[:, 1] != s[:, 2]))
     if len(faces) == 0:
         return Segments.empty()
-    ch = change[faces]
+    sf = s[faces]
+    ch = sf != np.roll(sf, -1, axis=1)                      # edge k = (corner k, corner k+1)
     x = mesh.vertices[f[faces]]                             # (K, 3, 3): only where needed
     rows = np.arange(len(faces))
     # the two changing edges of each face, in order
@@ -172,7 +173,7 @@ def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> 
     p = np.stack([ends[0][0], ends[1][0]], axis=1)
     normal = np.stack([ends[0][1], ends[1][1]], axis=1)
     view = camera.view_vectors(x.mean(axis=1))  # the contour faces' centres
-    front = _dot3(mesh.face_normals[faces], view) > 0
+    front = _dot3(mesh.normals_of(faces), view) > 0
     return Segments(p, normal, np.full(len(faces), TYPE_CODE["contour"], np.int8), faces,
                     f[faces], np.stack(keys, axis=1), front)
 
@@ -208,7 +209,7 @@ def _smooth_edge_mask(mesh: Mesh, corner_normals: np.ndarray, edges: np.ndarray 
 def silhouette_edges(mesh: Mesh, camera: Camera, edges: np.ndarray | None = None) -> np.ndarray:
     """Ids of two-face edges between a front-facing and a back-facing face (among ``edges``
     when given)."""
-    ef = mesh.edge_faces if edges is None else mesh.edge_faces[edges]
+    ef = mesh.edge_faces if edges is None else mesh.faces_of_edges(edges)
     f0, f1 = ef[:, 0], ef[:, 1]
     two = f1 >= 0
     f1 = np.where(two, f1, f0)
@@ -228,11 +229,12 @@ def edge_segments(mesh: Mesh, edges: np.ndarray, kind: str, camera: Camera) -> S
     """Mesh edges as segments of type ``kind``; keys are vertex ids, offset per type."""
     e = mesh.edges[edges]
     p = mesh.vertices[e]
-    f0 = mesh.edge_faces[edges, 0]
-    f1 = mesh.edge_faces[edges, 1]
-    n = mesh.face_normals[f0] + np.where((f1 >= 0)[:, None], mesh.face_normals[np.maximum(f1, 0)], 0)
+    ef = mesh.faces_of_edges(edges)
+    f0, f1 = ef[:, 0], ef[:, 1]
+    n0 = mesh.normals_of(f0)
+    n = n0 + np.where((f1 >= 0)[:, None], mesh.normals_of(np.maximum(f1, 0)), 0)
     length = np.linalg.norm(n, axis=1, keepdims=True)
-    n = np.where(length > 0, n / np.where(length > 0, length, 1), mesh.face_normals[f0])
+    n = np.where(length > 0, n / np.where(length > 0, length, 1), n0)
     code = TYPE_CODE[kind]
     verts = np.concatenate([e, np.full((len(e), 1), -1)], axis=1)
     keys = e + (code + 1) * (1 << 40)  # disjoint from contour keys and other types

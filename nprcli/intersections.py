@@ -217,7 +217,7 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
     first, _ = unique_rows(np.sort(keys, axis=1))
     first.sort()
     p, keys, fa, fb = p[first], keys[first], fa[first], fb[first]
-    n = mesh.face_normals[fa] + mesh.face_normals[fb]
+    n = mesh.normals_of(fa) + mesh.normals_of(fb)
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     verts = np.concatenate([faces[fa], faces[fb]], axis=1)
     code = TYPE_CODE["intersection"]

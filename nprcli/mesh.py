@@ -6,8 +6,9 @@ keeps them apart. Vertices are welded per object, so objects never share topolog
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
@@ -22,6 +23,8 @@ def _weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarr
     lo, hi = vertices.min(0), vertices.max(0)
     diag = float(np.linalg.norm(hi - lo)) or 1.0
     q = np.round((vertices - lo) / (diag * WELD_RELATIVE)).astype(np.int64)
+    if _all_distinct(q):  # the common case: nothing to merge, ids stay as they are
+        return vertices, faces, 0
     first, inverse = _same_rows(q)
     order = np.argsort(first, kind="stable")  # keep first-seen order: deterministic and stable ids
     rank = np.empty_like(order)
@@ -34,15 +37,25 @@ def _weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarr
 _H1, _H2 = np.uint64(0x9E3779B97F4A7C15), np.uint64(0xC2B2AE3D27D4EB4F)
 
 
+def _row_hash(q: np.ndarray) -> np.ndarray:
+    """(N,) int64 hash of (N, 3) int rows; equal rows hash equal."""
+    u = q.astype(np.uint64)
+    return ((u[:, 0] * _H1 ^ u[:, 1]) * _H2 ^ u[:, 2]).view(np.int64)
+
+
+def _all_distinct(q: np.ndarray) -> bool:
+    """True when no two rows of (N, 3) ints are equal (distinct hashes prove it)."""
+    h = np.sort(_row_hash(q))
+    return not (h[1:] == h[:-1]).any()
+
+
 def _same_rows(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Groups of equal rows of (N, 3) ints, in no particular group order: (first index of each
     group, group of each row). Rows too wide to pack into one int64 are hashed into one, and
     the grouping is checked row by row (``unique_rows`` if a hash ever collides)."""
     if len(q) == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    u = q.astype(np.uint64)
-    h = ((u[:, 0] * _H1 ^ u[:, 1]) * _H2 ^ u[:, 2]).view(np.int64)
-    _, first, inverse = np.unique(h, return_index=True, return_inverse=True)
+    _, first, inverse = np.unique(_row_hash(q), return_index=True, return_inverse=True)
     inverse = inverse.reshape(-1)
     if np.array_equal(q[first][inverse], q):
         return first, inverse
@@ -203,19 +216,39 @@ def _edge_table(f: np.ndarray, n_vertices: int):
     return edges, inverse.reshape(-1, 3), counts, np.stack([h0, h1], axis=1)
 
 
-def _clean_object(o: RawObject):
-    """One object's vertices (V, 3) and faces (F, 3) after dropping unreferenced vertices,
-    welding seams, dropping degenerate and duplicate faces and orienting the winding; with its
-    CleanReport, its edge table (see ``_edge_table``, local ids) and the faces' edge cross
-    products (F, 3) (twice their area, along the normal)."""
+class _Cleaned(NamedTuple):
+    """One cleaned object: vertices (V, 3), faces (F, 3), its report, edge table (see
+    ``_edge_table``, local ids), face cross products (F, 3), and the faces right after welding
+    (for recognising repeated copies; None once not needed)."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    report: CleanReport
+    table: tuple
+    cross: np.ndarray
+    welded: np.ndarray | None
+
+
+def _clean_object(o: RawObject, like: _Cleaned | None = None) -> _Cleaned:
+    """Drop unreferenced vertices, weld seams, drop degenerate and duplicate faces and orient
+    the winding. ``like`` is the cleaned result of an object with the same raw faces (a repeated
+    part: instances, arrays of copies): when welding groups this object's vertices the same
+    way, everything after welding depends on the faces alone and is taken over."""
     r = CleanReport()
     f = o.faces
     used = np.flatnonzero(np.bincount(f.reshape(-1), minlength=len(o.vertices)))
     r.unreferenced_dropped = len(o.vertices) - len(used)
-    remap = np.full(len(o.vertices), -1, np.int64)
-    remap[used] = np.arange(len(used))
-    v, f = o.vertices[used], remap[f]
+    if r.unreferenced_dropped:
+        remap = np.full(len(o.vertices), -1, np.int64)
+        remap[used] = np.arange(len(used))
+        v, f = o.vertices[used], remap[f]
+    else:
+        v, f = o.vertices, f.astype(np.int64, copy=False)
     v, f, r.welded = _weld(v, f)
+    if like is not None and like.welded is not None and not like.report.faces_reoriented \
+            and len(v) == len(like.vertices) and np.array_equal(f, like.welded):
+        return _Cleaned(v, like.faces, replace(like.report), like.table, face_cross(v, like.faces), None)
+    welded = f
     ok = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])
     r.degenerate_dropped = int((~ok).sum())
     f = f[ok]
@@ -228,7 +261,22 @@ def _clean_object(o: RawObject):
     f, r.faces_reoriented = orient_faces(v, f, table)
     if r.faces_reoriented:
         table = _edge_table(f, len(v))
-    return v, f, r, table, face_cross(v, f)
+    return _Cleaned(v, f, r, table, face_cross(v, f), welded)
+
+
+def _repeats(objects: list[RawObject]) -> list[int]:
+    """For each object, the index of the first object with the same vertex count and the
+    same faces (itself if none)."""
+    first_of: dict[tuple, list[int]] = {}
+    out = []
+    for i, o in enumerate(objects):
+        bucket = first_of.setdefault((len(o.vertices), o.faces.shape), [])
+        match = next((j for j in bucket if np.array_equal(objects[j].faces, o.faces)), None)
+        if match is None:
+            bucket.append(i)
+            match = i
+        out.append(match)
+    return out
 
 
 def row_norm(a: np.ndarray) -> np.ndarray:
@@ -271,48 +319,56 @@ def cos_dihedral(normals: np.ndarray, flat: np.ndarray, edge_faces: np.ndarray,
 
 class _Assembly:
     """Joins cleaned objects into global arrays, filling each object's slice on the threads
-    that cleaned it: face normals, areas, edge table, dihedral cosines, vertex normal sums."""
+    that cleaned it: areas, edge table, dihedral cosines, vertex normal sums. (Face normals and
+    edge faces are made per object for the dihedral angles but not kept: most renders need them
+    for a few faces only, see ``normals_of`` and ``faces_of_edges``.)"""
 
     def __init__(self, cleaned: list, area_epsilon: float):
         self.cleaned, self.eps = cleaned, area_epsilon
-        nv = [len(c[0]) for c in cleaned]
-        nf = [len(c[1]) for c in cleaned]
-        ne = [len(c[3][0]) for c in cleaned]
+        self._memo: dict[int, tuple] = {}
+        nv = [len(c.vertices) for c in cleaned]
+        nf = [len(c.faces) for c in cleaned]
+        ne = [len(c.table[0]) for c in cleaned]
         self.v_off, self.f_off, self.e_off = (np.concatenate([[0], np.cumsum(n)]).astype(int) for n in (nv, nf, ne))
         V, F, E = self.v_off[-1], self.f_off[-1], self.e_off[-1]
         self.faces = np.empty((F, 3), np.int64)
-        self.cross = np.empty((F, 3))
         self.areas = np.empty(F)
-        self.normals = np.empty((F, 3))
         self.edges = np.empty((E, 2), np.int64)
         self.face_edges = np.empty((F, 3), np.int64)
         self.counts = np.empty(E, np.int64)
         self.halves = np.empty((E, 2), np.int64)
-        self.edge_faces = np.empty((E, 2), np.int64)
         self.flipped = np.empty(E, bool)
         self.cos = np.empty(E)
         self.vertex_sums = np.empty((V, 3))
 
     def fill(self, i: int) -> None:
-        v, f, _, (edges, face_edges, counts, halves), cross = self.cleaned[i]
+        c = self.cleaned[i]
+        v, f, cross = c.vertices, c.faces, c.cross
+        edges, face_edges, counts, halves = c.table
         fs, es, vs = (slice(o[i], o[i + 1]) for o in (self.f_off, self.e_off, self.v_off))
-        self.faces[fs] = f + self.v_off[i]
-        self.cross[fs] = cross
+        np.add(f, self.v_off[i], out=self.faces[fs])
+        np.add(edges, self.v_off[i], out=self.edges[es])
+        np.add(face_edges, self.e_off[i], out=self.face_edges[fs])
+        self.counts[es] = counts
+        out = self.halves[es]
+        np.add(halves, 3 * self.f_off[i], out=out)
+        out[halves < 0] = -1
+        edge_faces, flipped = self._topology(c)
+        self.flipped[es] = flipped
         areas = self.areas[fs]
         np.multiply(row_norm(cross), 0.5, out=areas)
-        normals = unit_normals(cross, self.eps)
-        self.normals[fs] = normals
-        self.edges[es] = edges + self.v_off[i]
-        self.face_edges[fs] = face_edges + self.e_off[i]
-        self.counts[es] = counts
-        self.halves[es] = np.where(halves >= 0, halves + 3 * self.f_off[i], -1)
-        edge_faces = np.where(halves >= 0, halves // 3, -1)
-        self.edge_faces[es] = np.where(edge_faces >= 0, edge_faces + self.f_off[i], -1)
-        flipped = winding_flipped(f, halves)
-        self.flipped[es] = flipped
-        self.cos[es] = cos_dihedral(normals, areas <= self.eps, edge_faces, flipped)
+        self.cos[es] = cos_dihedral(unit_normals(cross, self.eps), areas <= self.eps, edge_faces, flipped)
         self.vertex_sums[vs] = np.stack([sum(np.bincount(f[:, k], weights=cross[:, c], minlength=len(v))
                                              for k in range(3)) for c in range(3)], axis=1)
+
+    def _topology(self, c: _Cleaned) -> tuple[np.ndarray, np.ndarray]:
+        """Local edge faces (E, 2) and winding flips (E,) of an object; shared by its copies."""
+        key = id(c.table)
+        hit = self._memo.get(key)
+        if hit is None:
+            halves = c.table[3]
+            hit = self._memo[key] = (np.where(halves >= 0, halves // 3, -1), winding_flipped(c.faces, halves))
+        return hit
 
 
 @dataclass
@@ -341,13 +397,20 @@ class Mesh:
             pool = ThreadPoolExecutor(max_workers=2)
         run = pool.map if pool else map
         try:
-            cleaned = list(run(_clean_object, objects))
+            repeat_of = _repeats(objects)
+            firsts = [i for i, j in enumerate(repeat_of) if i == j]
+            cleaned = [None] * len(objects)
+            for i, c in zip(firsts, run(_clean_object, [objects[i] for i in firsts])):
+                cleaned[i] = c
+            others = [i for i, j in enumerate(repeat_of) if i != j]
+            for i, c in zip(others, run(lambda i: _clean_object(objects[i], cleaned[repeat_of[i]]), others)):
+                cleaned[i] = c
             report = CleanReport()
-            for part in (c[2] for c in cleaned):
+            for part in (c.report for c in cleaned):
                 for name in ("welded", "degenerate_dropped", "duplicate_faces_dropped", "unreferenced_dropped",
                              "faces_reoriented"):
                     setattr(report, name, getattr(report, name) + getattr(part, name))
-            nonempty = [c[0] for c in cleaned if len(c[0])]
+            nonempty = [c.vertices for c in cleaned if len(c.vertices)]
             if nonempty:
                 lo = np.min([v.min(0) for v in nonempty], axis=0)
                 hi = np.max([v.max(0) for v in nonempty], axis=0)
@@ -359,13 +422,12 @@ class Mesh:
         finally:
             if pool:
                 pool.shutdown()
-        vertices = np.concatenate([c[0] for c in cleaned]) if cleaned else np.zeros((0, 3))
+        vertices = np.concatenate([c.vertices for c in cleaned]) if cleaned else np.zeros((0, 3))
         owner = np.repeat(np.arange(len(cleaned), dtype=np.int32), np.diff(joined.f_off))
         mesh = cls(vertices, joined.faces, owner, [o.name for o in objects], report)
         d = mesh.__dict__  # the cached properties, already computed
-        d["_face_cross"], d["face_areas"], d["face_normals"] = joined.cross, joined.areas, joined.normals
-        d["_edge_table"] = (joined.edges, joined.face_edges, joined.counts, joined.halves)
-        d["edge_faces"], d["_winding_flipped"], d["edge_cos_dihedral"] = joined.edge_faces, joined.flipped, joined.cos
+        d["face_areas"], d["_edge_table"] = joined.areas, (joined.edges, joined.face_edges, joined.counts, joined.halves)
+        d["_winding_flipped"], d["edge_cos_dihedral"] = joined.flipped, joined.cos
         mesh.cache["vertex_normal_sums"] = joined.vertex_sums
         report.zero_area = int((mesh.face_areas <= mesh.area_epsilon).sum())
         return mesh
@@ -397,6 +459,13 @@ class Mesh:
     def face_normals(self) -> np.ndarray:
         """(F, 3) unit normals; zero rows for zero-area faces (never NaN)."""
         return unit_normals(self._face_cross, self.area_epsilon)
+
+    def normals_of(self, faces: np.ndarray) -> np.ndarray:
+        """(K, 3) unit normals of the given faces (the same bits as ``face_normals[faces]``),
+        without making every face's when they are not made yet."""
+        if "face_normals" in self.__dict__:
+            return self.face_normals[faces]
+        return unit_normals(face_cross(self.vertices, self.faces[faces]), self.area_epsilon)
 
     @cached_property
     def face_centers(self) -> np.ndarray:
@@ -465,6 +534,13 @@ class Mesh:
         from corner k to corner k+1."""
         return self._edge_table[3]
 
+    def faces_of_edges(self, edges: np.ndarray) -> np.ndarray:
+        """(K, 2) ``edge_faces[edges]``, without making every edge's when not made yet."""
+        if "edge_faces" in self.__dict__:
+            return self.edge_faces[edges]
+        h = self.edge_halfedges[edges]
+        return np.where(h >= 0, h // 3, -1)
+
     @cached_property
     def boundary_edges(self) -> np.ndarray:
         return np.flatnonzero(self.edge_face_count == 1)
@@ -504,7 +580,8 @@ class Mesh:
             c = cos[self.face_edges[faces]]
             return np.arccos(np.where(c < limit, 1.0, c)).max(axis=1)
 
-        f0, f1 = self.edge_faces[cand, 0], self.edge_faces[cand, 1]
+        ef = self.faces_of_edges(cand)
+        f0, f1 = ef[:, 0], ef[:, 1]
         around = np.maximum(calm(f0), np.where(f1 >= 0, calm(np.maximum(f1, 0)), 0.0))
         return cand[np.arccos(cos[cand]) >= contrast * around]
 
@@ -515,11 +592,12 @@ class Mesh:
         Area-weighted vertex normals, but not averaged across ``split_edges`` (crease edge ids),
         boundary or non-manifold edges, so a CAD part's flat faces keep flat normals.
         """
-        nf, fn = len(self.faces), self._face_cross  # area-weighted
+        nf = len(self.faces)
         if split_edges is None or not len(split_edges):  # one group per vertex
             n_v = len(self.vertices)
             sums = self.cache.get("vertex_normal_sums")
             if sums is None or len(sums) != n_v:
+                fn = self._face_cross  # area-weighted
                 sums = np.stack([sum(np.bincount(self.faces[:, k], weights=fn[:, c], minlength=n_v)
                                      for k in range(3)) for c in range(3)], axis=1)
             label, vertex = self.faces, np.arange(n_v)
@@ -529,7 +607,7 @@ class Mesh:
             flat_label = self._corner_groups(np.flatnonzero(smooth))
             label = flat_label.reshape(nf, 3)
             n_groups = int(flat_label.max()) + 1
-            sums = scatter_add(flat_label, np.repeat(fn, 3, axis=0), n_groups)
+            sums = scatter_add(flat_label, np.repeat(self._face_cross, 3, axis=0), n_groups)
             vertex = np.zeros(n_groups, np.int64)
             vertex[flat_label] = self.faces.reshape(-1)
         length = row_norm(sums)
@@ -542,7 +620,7 @@ class Mesh:
             fallback = self.face_normals[some_face[bad]]
             fallback[np.abs(fallback).sum(1) == 0] = (0.0, 0.0, 1.0)
             table[bad] = fallback
-        return CornerNormals(table, label, vertex)
+        return CornerNormals(table, label, vertex, per_vertex=label is self.faces)
 
     def _corner_groups(self, smooth_edges: np.ndarray) -> np.ndarray:
         """Label corners so that corners of one vertex joined across smooth edges share a label."""

@@ -42,7 +42,7 @@ class RayCaster:
         if len(faces) == 0:
             return True
         k = int(np.argmax(self.mesh.face_areas))
-        n = self.mesh.face_normals[k]
+        n = self.mesh.normals_of(np.array([k]))[0]
         origin = (v[faces[k]].mean(axis=0) + 1e-3 * n)[None].astype(np.float32)
         res = self.scene.run(origin, (-n)[None].astype(np.float32), dists=np.full(1, 2e-3, np.float32), output=1)
         hit = int(res["primID"][0])

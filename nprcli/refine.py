@@ -66,7 +66,7 @@ def contour_faces(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> np.
     """(F,) bool: faces whose corner signs of d = n·(C − x) differ."""
     from .features import corner_view_dot
     s = corner_view_dot(mesh, corner_normals, camera).side
-    return s.any(axis=1) & ~s.all(axis=1)
+    return (s[:, 0] != s[:, 1]) | (s[:, 1] != s[:, 2])
 
 
 def edge_error_px(mesh: Mesh, corner_normals: np.ndarray, camera: Camera, faces=None) -> np.ndarray:
@@ -212,7 +212,7 @@ def _split(mesh: Mesh, cn: np.ndarray, cut: np.ndarray, crease_keys: np.ndarray)
     mid_id[cut_ids] = nv + np.arange(len(cut_ids))
     # new vertex positions: PN midpoint on smooth edges (from the first face, canonical order)
     e = mesh.edges[cut_ids]
-    f0 = mesh.edge_faces[cut_ids, 0]
+    f0 = mesh.faces_of_edges(cut_ids)[:, 0]
     k0 = np.argmax(f[f0] == e[:, 0:1], axis=1)
     k1 = np.argmax(f[f0] == e[:, 1:2], axis=1)
     p0, p1 = mesh.vertices[e[:, 0]], mesh.vertices[e[:, 1]]

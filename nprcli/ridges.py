@@ -22,7 +22,7 @@ import numpy as np
 from .camera import Camera
 from .curvature import Curvature
 from .features import Segments, face_front
-from .mesh import Mesh
+from .mesh import Mesh, face_cross
 from .suggestive import build_segments, drop_weak_chains, edge_crossings
 
 RV_THRESHOLD = 4.0       # a chain must reach |k| >= RV_THRESHOLD * typical curvature
@@ -76,7 +76,7 @@ def ridge_valley_segments(mesh: Mesh, curv: Curvature, threshold: float = RV_THR
     ej = e[f] * sgn
     x = mesh.vertices[f]
     edge_opp = x[:, [2, 0, 1]] - x[:, [1, 2, 0]]              # p_{j+2} - p_{j+1}
-    n = mesh._face_cross[faces]                               # 2A * unit normal
+    n = face_cross(mesh.vertices, mesh.faces[faces])          # 2A * unit normal
     grad_dir = np.cross(n[:, None, :], edge_opp)              # (2A)^2 grad(lambda_j)
     g = (ej[..., None] * grad_dir).sum(1)
     dmean = (sgn[..., None] * dj).sum(1)

@@ -129,7 +129,7 @@ def build_segments(mesh: Mesh, faces: np.ndarray, slots: np.ndarray, t: np.ndarr
     faces = faces[sel]
     f = mesh.faces[faces]
     if camera is not None:
-        front = _dot3(mesh.face_normals[faces], camera.view_vectors(mesh.face_centers[faces])) > 0
+        front = _dot3(mesh.normals_of(faces), camera.view_vectors(mesh.face_centers[faces])) > 0
     else:
         front = np.ones(len(faces), bool)
     return Segments(p[sel], nrm[sel], np.full(len(sel), TYPE_CODE[kind], np.int8), faces, f,

@@ -24,6 +24,7 @@ RTC_BUFFER_TYPE_INDEX = 0
 RTC_BUFFER_TYPE_VERTEX = 1
 RTC_FORMAT_UINT3 = 0x5003
 RTC_FORMAT_FLOAT3 = 0x9003
+RTC_BUILD_QUALITY_LOW, RTC_BUILD_QUALITY_MEDIUM = 0, 1
 
 _PTR = ctypes.sizeof(ctypes.c_void_p)
 _SCENE_OFFSET = 2 * _PTR          # after PyObject_HEAD: RTCScene scene_i, then int is_committed
@@ -53,6 +54,7 @@ def _library():
     lib.rtcReleaseGeometry.argtypes = [vp]
     lib.rtcReleaseDevice.argtypes = [vp]
     lib.rtcCommitScene.argtypes = [vp]
+    lib.rtcSetSceneBuildQuality.argtypes = [vp, ctypes.c_int]
     return lib
 
 
@@ -71,15 +73,17 @@ def _scene_handle(scene) -> int | None:
     return ctypes.c_void_p.from_address(id(scene) + _SCENE_OFFSET).value or None
 
 
-def _fill(pointer: int, ctype, values: np.ndarray) -> None:
-    n = values.size
-    np.ctypeslib.as_array((ctype * n).from_address(pointer))[:] = values.reshape(-1)
+def _buffer(pointer: int, ctype, shape: tuple[int, int]) -> np.ndarray:
+    """A numpy view of an Embree-owned buffer."""
+    return np.ctypeslib.as_array((ctype * (shape[0] * shape[1])).from_address(pointer)).reshape(shape)
 
 
-def upload_triangles(scene, vertices: np.ndarray, faces: np.ndarray) -> bool:
-    """Attach vertices (V, 3) float32 and faces (F, 3) int32 to ``scene`` as one triangle
-    geometry (geomID 0) and build the BVH. Returns False, having changed nothing, when the
-    fast path is not available."""
+def upload_triangles(scene, vertices: np.ndarray, faces: np.ndarray, centre: np.ndarray, scale: float,
+                     quality: int = RTC_BUILD_QUALITY_MEDIUM) -> bool:
+    """Attach (vertices (V, 3) - centre) * scale as float32 and faces (F, 3) to ``scene`` as one
+    triangle geometry (geomID 0) and build the BVH at the given build quality. The arrays are
+    converted straight into Embree's buffers, a column at a time. Returns False, having changed
+    nothing, when the fast path is not available."""
     try:
         lib = _library()
     except OSError:
@@ -99,11 +103,14 @@ def upload_triangles(scene, vertices: np.ndarray, faces: np.ndarray) -> bool:
     if not vb or not ib:
         lib.rtcReleaseGeometry(geometry)
         return False
-    _fill(vb, ctypes.c_float, np.ascontiguousarray(vertices, np.float32))
-    _fill(ib, ctypes.c_uint32, np.ascontiguousarray(faces, np.uint32))
+    v = _buffer(vb, ctypes.c_float, (len(vertices), 3))
+    for k in range(3):
+        v[:, k] = (vertices[:, k] - centre[k]) * scale
+    _buffer(ib, ctypes.c_uint32, (len(faces), 3))[:] = faces
     lib.rtcCommitGeometry(geometry)
     lib.rtcAttachGeometry(handle, geometry)
     lib.rtcReleaseGeometry(geometry)
+    lib.rtcSetSceneBuildQuality(handle, quality)
     lib.rtcCommitScene(handle)  # the BVH build; ctypes lets go of the GIL meanwhile
     scene.is_committed = 1
     return True

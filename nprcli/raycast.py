@@ -6,15 +6,18 @@ built; all ray arithmetic is done in those normalized units and converted back.
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 
 from .camera import Camera
-from .embree_upload import upload_triangles
+from .embree_upload import RTC_BUILD_QUALITY_LOW, RTC_BUILD_QUALITY_MEDIUM, upload_triangles
 from .mesh import Mesh
 
 SELF_EPS = 2e-5      # t_far shrink and re-cast step, in units of the scene diagonal
 MAX_LAYERS = 64      # at most this many surfaces counted along one ray
 THREAD_MIN_RAYS = 20000  # batches this large are split over two threads
+LOW_QUALITY_FACES = 1_000_000  # from here the BVH build outweighs its small traversal gain
 
 
 class RayCaster:
@@ -22,28 +25,38 @@ class RayCaster:
 
     def __init__(self, mesh: Mesh):
         from embreex import rtcore_scene
-        from embreex.mesh_construction import TriangleMesh
 
         self.mesh = mesh
         self.centre = 0.5 * (mesh.bounds[0] + mesh.bounds[1])
         self.scale = 1.0 / mesh.diagonal
-        v = ((mesh.vertices - self.centre) * self.scale).astype(np.float32)
-        faces = mesh.faces.astype(np.int32)
         self.scene = rtcore_scene.EmbreeScene()
-        if not (upload_triangles(self.scene, v, faces) and self._upload_checks_out(v, faces)):
+        quality = RTC_BUILD_QUALITY_LOW if len(mesh.faces) >= LOW_QUALITY_FACES else RTC_BUILD_QUALITY_MEDIUM
+        if not (upload_triangles(self.scene, mesh.vertices, mesh.faces, self.centre, self.scale, quality)
+                and self._upload_checks_out()):
+            from embreex.mesh_construction import TriangleMesh
             self.scene = rtcore_scene.EmbreeScene()
-            self._geometry = TriangleMesh(self.scene, v, faces)
+            v = ((mesh.vertices - self.centre) * self.scale).astype(np.float32)
+            self._geometry = TriangleMesh(self.scene, v, mesh.faces.astype(np.int32))
         self.rays_cast = 0
-        self._vertex_face = np.zeros(len(mesh.vertices), np.int64)  # some face of each vertex
-        self._vertex_face[mesh.faces.reshape(-1)] = np.repeat(np.arange(len(mesh.faces)), 3)
 
-    def _upload_checks_out(self, v: np.ndarray, faces: np.ndarray) -> bool:
-        """Cast one ray straight down onto the largest face (this also builds the BVH)."""
-        if len(faces) == 0:
+    @cached_property
+    def _vertex_face(self) -> np.ndarray:
+        """(V,) the highest-numbered face at each vertex (a face of its own neighbourhood)."""
+        vf = np.full(len(self.mesh.vertices), -1, np.int64)
+        ids = np.arange(len(self.mesh.faces))
+        for k in range(3):  # ascending ids: the last write at a vertex is its highest face
+            np.maximum(vf, _scatter(len(vf), self.mesh.faces[:, k], ids), out=vf)
+        return np.maximum(vf, 0)
+
+    def _upload_checks_out(self) -> bool:
+        """Cast one ray straight down onto the largest face."""
+        mesh = self.mesh
+        if len(mesh.faces) == 0:
             return True
-        k = int(np.argmax(self.mesh.face_areas))
-        n = self.mesh.normals_of(np.array([k]))[0]
-        origin = (v[faces[k]].mean(axis=0) + 1e-3 * n)[None].astype(np.float32)
+        k = int(np.argmax(mesh.face_areas))
+        n = mesh.normals_of(np.array([k]))[0]
+        centre = (mesh.vertices[mesh.faces[k]].mean(axis=0) - self.centre) * self.scale
+        origin = (centre + 1e-3 * n)[None].astype(np.float32)
         res = self.scene.run(origin, (-n)[None].astype(np.float32), dists=np.full(1, 2e-3, np.float32), output=1)
         hit = int(res["primID"][0])
         return hit == k or (hit >= 0 and abs(float(res["tfar"][0]) - 1e-3) < 1e-4)
@@ -114,3 +127,10 @@ class RayCaster:
             remaining[active] -= step
             active = active[remaining[active] > 0]
         return qi
+
+
+def _scatter(n: int, index: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """(n,) -1 everywhere but out[index] = values (the last write wins)."""
+    out = np.full(n, -1, np.int64)
+    out[index] = values
+    return out

@@ -321,10 +321,13 @@ class Pipeline:
             return self._fast_visibility()
         caster = self.ray_caster
         before = caster.rays_cast
-        qi = assign_qi(self.projected, self.segments, self.elementary, caster, self.camera)
+        cap = None if self.features.hidden_needed else 1  # visible or not is all that is drawn
+        qi = assign_qi(self.projected, self.segments, self.elementary, caster, self.camera, cap)
         qi = hide_coincident(self.projected, self.elementary, qi, self.camera.ortho)
+        if cap is not None:
+            qi = np.minimum(qi, cap)
         primary = caster.rays_cast - before
-        el, _, qi = refine_transitions(self.projected, self.segments, self.elementary, qi, caster, self.camera)
+        el, _, qi = refine_transitions(self.projected, self.segments, self.elementary, qi, caster, self.camera, cap)
         self.__dict__["elementary"] = el
         self.stats.count("rays", caster.rays_cast - before)
         self.stats.count("rays_visibility", primary)

@@ -84,14 +84,16 @@ class RayCaster:
         return res["tfar"].astype(np.float64), res["primID"].astype(np.int64)
 
     def count_occluders(self, points: np.ndarray, exclude_verts: np.ndarray, camera: Camera,
-                        eps: float = SELF_EPS, self_radius: np.ndarray | None = None) -> np.ndarray:
+                        eps: float = SELF_EPS, self_radius: np.ndarray | None = None,
+                        cap: int | None = None) -> np.ndarray:
         """Quantitative invisibility: surfaces crossed between the eye and each point.
 
         points: (N, 3) world; exclude_verts: (N, K) vertex ids (-1 padded). Hits on faces that
         touch any of these vertices are the point's own neighbourhood (an interpolated contour
         grazes it) and are skipped, re-casting past them; so are hits closer to the point than
         ``self_radius`` (N,) world units, where the grazing ray runs along its own sheet for
-        more than one ring of small faces. Returns (N,) int32.
+        more than one ring of small faces. With ``cap``, a point stops once that many surfaces
+        are counted (its QI is then ``cap`` or more). Returns (N,) int32.
         """
         n = len(points)
         qi = np.zeros(n, np.int32)
@@ -126,6 +128,8 @@ class RayCaster:
             org[active] += d[active] * step[:, None]
             remaining[active] -= step
             active = active[remaining[active] > 0]
+            if cap is not None:
+                active = active[qi[active] < cap]
         return qi
 
 

@@ -219,27 +219,30 @@ def piece_start_points(proj: Projected, piece: np.ndarray) -> np.ndarray:
     return proj.lines.offsets[chain] + (piece - po[chain])
 
 
-def qi_at(proj: Projected, seg: Segments, chain: np.ndarray, u: np.ndarray, caster, camera) -> np.ndarray:
+def qi_at(proj: Projected, seg: Segments, chain: np.ndarray, u: np.ndarray, caster, camera,
+          cap: int | None = None) -> np.ndarray:
     """QI at chain parameters u (one ray each)."""
     counts = np.diff(proj.lines.offsets) - 1
     local = np.clip(np.floor(u).astype(np.int64), 0, counts[chain] - 1)
     piece = proj.lines.piece_offsets()[chain] + local
-    return _qi_on_pieces(proj, seg, piece, u - local, caster, camera)
+    return _qi_on_pieces(proj, seg, piece, u - local, caster, camera, cap)
 
 
-def assign_qi(proj: Projected, seg: Segments, el: Elementary, caster, camera) -> np.ndarray:
-    """One ray per elementary segment; returns (E,) int32 QI."""
-    return _qi_on_pieces(proj, seg, el.mid_piece, el.mid_t, caster, camera)
+def assign_qi(proj: Projected, seg: Segments, el: Elementary, caster, camera, cap: int | None = None) -> np.ndarray:
+    """One ray per elementary segment; returns (E,) int32 QI, at most ``cap`` when given (a
+    drawing without hidden lines only asks visible or not: a ray stops at the first occluder)."""
+    return _qi_on_pieces(proj, seg, el.mid_piece, el.mid_t, caster, camera, cap)
 
 
-def _qi_on_pieces(proj: Projected, seg: Segments, piece: np.ndarray, t: np.ndarray, caster, camera):
+def _qi_on_pieces(proj: Projected, seg: Segments, piece: np.ndarray, t: np.ndarray, caster, camera,
+                  cap: int | None = None):
     pts, _, _ = point_on_piece(proj, piece, t, camera.ortho)
     rows = proj.lines.piece_seg[piece]
     exclude = seg.verts[rows]
     # only interpolated contours graze their own sheet; points on mesh edges sit exactly on the
     # surface, and a radius there would let a thin part hide nothing behind it
     radius = np.where(seg.kind[rows] == TYPE_CODE["contour"], self_radius(caster.mesh, exclude), 0.0)
-    return caster.count_occluders(pts, exclude, camera, self_radius=radius)
+    return caster.count_occluders(pts, exclude, camera, self_radius=radius, cap=cap)
 
 
 def hide_coincident(proj: Projected, el: Elementary, qi: np.ndarray, ortho: bool) -> np.ndarray:
@@ -277,7 +280,7 @@ def hide_coincident(proj: Projected, el: Elementary, qi: np.ndarray, ortho: bool
 
 
 def refine_transitions(proj: Projected, seg: Segments, el: Elementary, qi: np.ndarray, caster,
-                       camera) -> tuple[Elementary, int, np.ndarray]:
+                       camera, cap: int | None = None) -> tuple[Elementary, int, np.ndarray]:
     """Move every QI change that is not at an exact event (near a cusp, at a verification
     split, across a closed chain's start) to where the rays say it is, by bisection between
     the two segments' ray points. Returns the updated segments, the rays cast, and their QI."""
@@ -303,7 +306,7 @@ def refine_transitions(proj: Projected, seg: Segments, el: Elementary, qi: np.nd
     q_lo = qi[k]
     for _ in range(BISECT_STEPS):
         m = 0.5 * (lo + hi)
-        q = qi_at(proj, seg, ch, np.mod(m, period), caster, camera)
+        q = qi_at(proj, seg, ch, np.mod(m, period), caster, camera, cap)
         left = q == q_lo
         lo = np.where(left, m, lo)
         hi = np.where(left, hi, m)

@@ -30,45 +30,87 @@ def _dot(a, b):
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
-def grid_pairs(lo: np.ndarray, hi: np.ndarray, ids: np.ndarray, cell: float, group=None):
-    """Yield candidate (i, j) face-id pairs (i < j) whose boxes share a grid cell and overlap.
-    With ``group`` (F,) only pairs from different groups (objects) are yielded."""
-    if len(ids) < 2:
-        return
-    a = np.floor(lo[ids] / cell).astype(np.int64)
-    b = np.floor(hi[ids] / cell).astype(np.int64)
+AXIS_BITS = 21  # cell coordinates packed 21 bits an axis into one int64 key
+
+
+def _cell_entries(lo: np.ndarray, hi: np.ndarray, ids: np.ndarray, origin: np.ndarray, cell: float):
+    """Every (cell key, index into ids) of the grid cells each face's box touches: (M,), (M,)."""
+    a = np.floor((lo[ids] - origin) / cell).astype(np.int64)
+    b = np.floor((hi[ids] - origin) / cell).astype(np.int64)
     span = b - a + 1
     count = span.prod(axis=1)
     owner = np.repeat(np.arange(len(ids)), count)
     k = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
     sx, sy = span[owner, 0], span[owner, 1]
-    cx = a[owner, 0] + k % sx
-    cy = a[owner, 1] + (k // sx) % sy
-    cz = a[owner, 2] + k // (sx * sy)
-    order = np.lexsort((cz, cy, cx))
-    cx, cy, cz, owner = cx[order], cy[order], cz[order], owner[order]
-    new = np.concatenate([[True], (cx[1:] != cx[:-1]) | (cy[1:] != cy[:-1]) | (cz[1:] != cz[:-1])])
+    key = ((a[owner, 0] + k % sx) << (2 * AXIS_BITS)) | ((a[owner, 1] + (k // sx) % sy) << AXIS_BITS) \
+        | (a[owner, 2] + k // (sx * sy))
+    return key, owner
+
+
+def _cell_key(p: np.ndarray, origin: np.ndarray, cell: float) -> np.ndarray:
+    c = np.floor((p - origin) / cell).astype(np.int64)
+    return (c[:, 0] << (2 * AXIS_BITS)) | (c[:, 1] << AXIS_BITS) | c[:, 2]
+
+
+def _keep(lo, hi, fi, fj, key, origin, cell):
+    """Pairs whose boxes overlap, each kept in one cell only: the one holding the low corner
+    of the two boxes' overlap (so no pair is found twice, with no sort to remove repeats)."""
+    li, hi_, lj, hj = lo[fi], hi[fi], lo[fj], hi[fj]
+    ok = np.ones(len(fi), bool)
+    for c in range(3):  # column by column: no (N, 3) boolean reductions
+        ok &= (li[:, c] <= hj[:, c]) & (lj[:, c] <= hi_[:, c])
+    fi, fj, key = fi[ok], fj[ok], key[ok]
+    ref = _cell_key(np.maximum(lo[fi], lo[fj]), origin, cell)
+    ok = ref == key
+    return fi[ok], fj[ok]
+
+
+def _chunks(counts: np.ndarray):
+    """Consecutive slices of ``counts`` whose sums stay near PAIR_CHUNK (at least one item)."""
+    csum = np.cumsum(counts)
+    first, n = 0, len(counts)
+    while first < n:
+        base = csum[first - 1] if first else 0
+        last = max(first + 1, int(np.searchsorted(csum, base + PAIR_CHUNK, side="right")))
+        yield first, min(last, n)
+        first = last
+
+
+def cross_pairs(lo, hi, ids_a, ids_b, origin, cell):
+    """Yield candidate face pairs (fa from ids_a, fb from ids_b) whose boxes overlap, each once."""
+    if len(ids_a) == 0 or len(ids_b) == 0:
+        return
+    ka, oa = _cell_entries(lo, hi, ids_a, origin, cell)
+    kb, ob = _cell_entries(lo, hi, ids_b, origin, cell)
+    order = np.argsort(kb, kind="stable")
+    kb, ob = kb[order], ob[order]
+    start = np.searchsorted(kb, ka, side="left")
+    n = np.searchsorted(kb, ka, side="right") - start
+    for f, l in _chunks(n):
+        c = n[f:l]
+        i = np.repeat(np.arange(f, l), c)
+        j = start[i] + (np.arange(len(i)) - np.repeat(np.cumsum(c) - c, c))
+        yield _keep(lo, hi, ids_a[oa[i]], ids_b[ob[j]], ka[i], origin, cell)
+
+
+def self_pairs(lo, hi, ids, origin, cell):
+    """Yield candidate pairs (i < j) of faces in ``ids`` whose boxes overlap, each once."""
+    if len(ids) < 2:
+        return
+    key, owner = _cell_entries(lo, hi, ids, origin, cell)
+    order = np.argsort(key, kind="stable")
+    key, owner = key[order], owner[order]
+    new = np.concatenate([[True], key[1:] != key[:-1]])
     start = np.flatnonzero(new)
     size = np.diff(np.concatenate([start, [len(owner)]]))
-    pos_in = np.arange(len(owner)) - np.repeat(start, size)
-    later = np.repeat(size, size) - pos_in - 1          # members after this one in its cell
-    first = 0
-    n = len(owner)
-    while first < n:
-        csum = np.cumsum(later[first:])
-        last = first + max(1, int(np.searchsorted(csum, PAIR_CHUNK, side="right")))
-        c = later[first:last]
-        i = np.repeat(np.arange(first, last), c)
-        off = np.arange(len(i)) - np.repeat(np.cumsum(c) - c, c)
-        j = i + 1 + off
+    later = np.repeat(size, size) - (np.arange(len(owner)) - np.repeat(start, size)) - 1
+    for f, l in _chunks(later):
+        c = later[f:l]
+        i = np.repeat(np.arange(f, l), c)
+        j = i + 1 + (np.arange(len(i)) - np.repeat(np.cumsum(c) - c, c))
         fi, fj = ids[owner[i]], ids[owner[j]]
-        if group is not None:  # cheap integer test first: most pairs in a cell share an object
-            other = group[fi] != group[fj]
-            fi, fj = fi[other], fj[other]
-        keep = np.all((lo[fi] <= hi[fj]) & (lo[fj] <= hi[fi]), axis=1) & (fi != fj)
-        fi, fj = fi[keep], fj[keep]
-        yield np.minimum(fi, fj), np.maximum(fi, fj)
-        first = last
+        fi, fj = _keep(lo, hi, np.minimum(fi, fj), np.maximum(fi, fj), key[i], origin, cell)
+        yield fi, fj
 
 
 def _crossings(tri: np.ndarray, s: np.ndarray):
@@ -100,7 +142,11 @@ def triangle_pairs_segments(mesh: Mesh, fa: np.ndarray, fb: np.ndarray):
     sA = _dot(A - B[:, None, 0], nB[:, None, :])
     okA = np.abs(nA).sum(axis=1) > 0   # zero-area faces have no plane
     okB = np.abs(nB).sum(axis=1) > 0
-    straddle = (((sB >= 0).any(1) & (sB < 0).any(1)) & ((sA >= 0).any(1) & (sA < 0).any(1)) & okA & okB)
+    def mixed(s):  # some corner on each side of the plane
+        pos = s >= 0
+        return (pos[:, 0] != pos[:, 1]) | (pos[:, 1] != pos[:, 2])
+
+    straddle = mixed(sB) & mixed(sA) & okA & okB
     idx = np.flatnonzero(straddle)
     if len(idx) == 0:
         return np.zeros((0, 2, 3)), np.zeros((0, 2), np.int64), idx, idx
@@ -157,53 +203,69 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
     Returns the segments and the (S, 2) face pairs they come from."""
     if not within_objects and not _objects_may_touch(mesh):
         return Segments.empty(), np.zeros((0, 2), np.int64)
-    tri = mesh.vertices[mesh.faces]
-    lo, hi = tri.min(axis=1), tri.max(axis=1)
-    ext = (hi - lo).max(axis=1)
+    v, f = mesh.vertices, mesh.faces
+    p0, p1, p2 = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    lo = np.minimum(np.minimum(p0, p1), p2)
+    hi = np.maximum(np.maximum(p0, p1), p2)
+    del p0, p1, p2
+    d = hi - lo
+    ext = np.maximum(np.maximum(d[:, 0], d[:, 1]), d[:, 2])
+    del d
     cell = 1.0 * float(np.median(ext)) if len(ext) else 1.0
     cell = max(cell, mesh.diagonal * 1e-9)
     n_obj = len(mesh.object_names)
     # objects' faces are contiguous (Mesh.from_objects concatenates them): boxes by reduceat
-    order = np.argsort(mesh.face_object, kind="stable")
-    counts = np.bincount(mesh.face_object, minlength=n_obj)
+    fo = mesh.face_object
+    grouped = bool(np.all(fo[1:] >= fo[:-1]))
+    order = np.arange(len(fo)) if grouped else np.argsort(fo, kind="stable")
+    counts = np.bincount(fo, minlength=n_obj)
     offsets = np.concatenate([[0], np.cumsum(counts)])
     present = np.flatnonzero(counts)
     obj_lo = np.full((n_obj, 3), np.inf)
     obj_hi = np.full((n_obj, 3), -np.inf)
     if len(present):
-        obj_lo[present] = np.minimum.reduceat(lo[order], offsets[present], axis=0)
-        obj_hi[present] = np.maximum.reduceat(hi[order], offsets[present], axis=0)
+        obj_lo[present] = np.minimum.reduceat(lo if grouped else lo[order], offsets[present], axis=0)
+        obj_hi[present] = np.maximum.reduceat(hi if grouped else hi[order], offsets[present], axis=0)
     overlap = np.all((obj_lo[:, None] <= obj_hi[None]) & (obj_lo[None] <= obj_hi[:, None]), axis=2)
     np.fill_diagonal(overlap, False)
-    candidates = np.zeros(len(mesh.faces), bool)
-    for a, b in zip(*np.nonzero(np.triu(overlap))):
+    cell = max(cell, 2.0 * float((mesh.bounds[1] - mesh.bounds[0]).max()) / (1 << (AXIS_BITS - 1)))
+    origin = mesh.bounds[0] - cell  # cell coordinates from 0 to under 2 ** AXIS_BITS
+    faces = mesh.faces
+    parts_p, parts_k, parts_a, parts_b = [], [], [], []
+
+    def exact(fi, fj):
+        # faces sharing a vertex meet along their shared edge or corner, not through each other
+        a, b = faces[fi], faces[fj]
+        share = np.zeros(len(fi), bool)
+        for r in range(3):
+            for c in range(3):
+                share |= a[:, r] == b[:, c]
+        p, k, fa, fb = triangle_pairs_segments(mesh, fi[~share], fj[~share])
+        parts_p.append(p); parts_k.append(k); parts_a.append(fa); parts_b.append(fb)
+
+    for a, b in zip(*np.nonzero(np.triu(overlap))):  # between objects: only inside box overlaps
         olo, ohi = np.maximum(obj_lo[a], obj_lo[b]), np.minimum(obj_hi[a], obj_hi[b])
+        side = []
         for k in (a, b):
             f = order[offsets[k]:offsets[k + 1]]
-            inside = np.all((lo[f] <= ohi) & (hi[f] >= olo), axis=1)
-            candidates[f[inside]] = True
+            lf, hf = lo[f], hi[f]
+            inside = np.ones(len(f), bool)
+            for c in range(3):
+                inside &= (lf[:, c] <= ohi[c]) & (hf[:, c] >= olo[c])
+            side.append(f[inside])
+        for fi, fj in cross_pairs(lo, hi, side[0], side[1], origin, cell):
+            exact(np.minimum(fi, fj), np.maximum(fi, fj))
     if within_objects:
-        candidates[:] = True
-    ids = np.flatnonzero(candidates)
-    parts_p, parts_k, parts_a, parts_b = [], [], [], []
-    faces = mesh.faces
-    for fi, fj in grid_pairs(lo, hi, ids, cell, None if within_objects else mesh.face_object):
-        # faces sharing a vertex meet along their shared edge or corner, not through each other
-        share = (faces[fi][:, :, None] == faces[fj][:, None, :]).any(axis=(1, 2))
-        fi, fj = fi[~share], fj[~share]
-        pair = np.unique(fi * len(faces) + fj)
-        fi, fj = pair // len(faces), pair % len(faces)
-        p, k, a, b = triangle_pairs_segments(mesh, fi, fj)
-        parts_p.append(p); parts_k.append(k); parts_a.append(a); parts_b.append(b)
+        for k in present:
+            for fi, fj in self_pairs(lo, hi, order[offsets[k]:offsets[k + 1]], origin, cell):
+                exact(fi, fj)
     if not parts_p or sum(len(x) for x in parts_p) == 0:
         return Segments.empty(), np.zeros((0, 2), np.int64)
     p = np.concatenate(parts_p)
     keys = np.concatenate(parts_k)
     fa, fb = np.concatenate(parts_a), np.concatenate(parts_b)
-    # the same face pair can appear from several cells: keep one
-    _, first = np.unique(fa * len(faces) + fb, return_index=True)
-    first.sort()
-    p, keys, fa, fb = p[first], keys[first], fa[first], fb[first]
+    order = np.lexsort((fb, fa))  # pairs by face: the same order however they were found
+    p, keys, fa, fb = p[order], keys[order], fa[order], fb[order]
     # chaining keys from positions: neighbouring segments compute a shared end by the same formula
     # (edge e crossing face f) and agree bit for bit, but where the curve passes exactly through
     # an edge of each mesh (symmetric, non-generic input) two formulas give the same point

@@ -93,11 +93,14 @@ def cross_pairs(lo, hi, ids_a, ids_b, origin, cell):
         yield _keep(lo, hi, ids_a[oa[i]], ids_b[ob[j]], ka[i], origin, cell)
 
 
-def self_pairs(lo, hi, ids, origin, cell):
-    """Yield candidate pairs (i < j) of faces in ``ids`` whose boxes overlap, each once."""
+def self_pairs(lo, hi, ids, origin, cell, pad: float = 0.0):
+    """Yield candidate pairs (i < j) of faces in ``ids`` (ascending) whose boxes, grown by
+    ``pad``, overlap; each once."""
     if len(ids) < 2:
         return
-    key, owner = _cell_entries(lo, hi, ids, origin, cell)
+    lo, hi = lo[ids] - pad, hi[ids] + pad   # local: row r is face ids[r]
+    local = np.arange(len(ids))
+    key, owner = _cell_entries(lo, hi, local, origin, cell)
     order = np.argsort(key, kind="stable")
     key, owner = key[order], owner[order]
     new = np.concatenate([[True], key[1:] != key[:-1]])
@@ -108,9 +111,9 @@ def self_pairs(lo, hi, ids, origin, cell):
         c = later[f:l]
         i = np.repeat(np.arange(f, l), c)
         j = i + 1 + (np.arange(len(i)) - np.repeat(np.cumsum(c) - c, c))
-        fi, fj = ids[owner[i]], ids[owner[j]]
+        fi, fj = owner[i], owner[j]
         fi, fj = _keep(lo, hi, np.minimum(fi, fj), np.maximum(fi, fj), key[i], origin, cell)
-        yield fi, fj
+        yield ids[fi], ids[fj]
 
 
 def _crossings(tri: np.ndarray, s: np.ndarray):
@@ -176,6 +179,64 @@ def triangle_pairs_segments(mesh: Mesh, fa: np.ndarray, fb: np.ndarray):
     return p, keys, fa[good], fb[good]
 
 
+def _apart(faces: np.ndarray, fi: np.ndarray, fj: np.ndarray):
+    """The pairs that share no vertex: faces sharing one meet along their shared edge or
+    corner, not through each other."""
+    a, b = faces[fi], faces[fj]
+    share = np.zeros(len(fi), bool)
+    for r in range(3):
+        for c in range(3):
+            share |= a[:, r] == b[:, c]
+    return fi[~share], fj[~share]
+
+
+SEPARATION = 1e-6  # relative plane distance beyond which rounding cannot make two faces cross
+
+
+def _safely_separated(mesh: Mesh, fa: np.ndarray, fb: np.ndarray) -> np.ndarray:
+    """(K,) True where one face lies wholly on one side of the other's plane by a margin (of
+    SEPARATION times its size) that no rounding of a moved copy could cross."""
+    v = mesh.vertices
+    A, B = v[mesh.faces[fa]], v[mesh.faces[fb]]
+    size = np.maximum(np.abs(A - A[:, :1]).max(axis=(1, 2)), np.abs(B - B[:, :1]).max(axis=(1, 2)))
+    out = np.zeros(len(fa), bool)
+    for P, Q in ((A, B), (B, A)):
+        n = _cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0])
+        s = _dot(Q - P[:, None, 0], n[:, None, :])
+        margin = SEPARATION * np.sqrt(_dot(n, n)) * size
+        out |= np.all(s > margin[:, None], axis=1) | np.all(s < -margin[:, None], axis=1)
+    return out
+
+
+def _object_vertex_offsets(mesh: Mesh, offsets: np.ndarray, present: np.ndarray) -> np.ndarray:
+    """(n_obj + 1,) first vertex id of each object (objects own contiguous vertex ranges)."""
+    out = np.zeros(len(offsets), np.int64)
+    out[-1] = len(mesh.vertices)
+    if len(present):
+        out[present] = np.minimum.reduceat(mesh.faces.min(axis=1), offsets[present])
+    return out
+
+
+def _face_boxes(mesh: Mesh, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(K, 3) lower and upper corners of the given faces' boxes."""
+    v, t = mesh.vertices, mesh.faces[f]
+    p0, p1, p2 = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
+    return np.minimum(np.minimum(p0, p1), p2), np.maximum(np.maximum(p0, p1), p2)
+
+
+def _translated_copy(mesh: Mesh, vert_off, r: int, k: int) -> bool:
+    """Whether object k's vertices are object r's moved by one translation (to rounding)."""
+    if vert_off is None:
+        return False
+    a = mesh.vertices[vert_off[r]:vert_off[r] + (vert_off[r + 1] - vert_off[r])]
+    b = mesh.vertices[vert_off[k]:vert_off[k] + len(a)]
+    if len(a) == 0 or len(b) != len(a) or vert_off[k + 1] - vert_off[k] != len(a):
+        return False
+    d = b - a
+    size = float(np.abs(a - a[0]).max()) or 1.0
+    return float(np.abs(d - d[0]).max()) <= 1e-11 * size
+
+
 def _objects_may_touch(mesh: Mesh) -> bool:
     """Whether any two objects' bounding boxes overlap (from vertices: cheap, no per-face work)."""
     n_obj = len(mesh.object_names)
@@ -203,47 +264,61 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
     Returns the segments and the (S, 2) face pairs they come from."""
     if not within_objects and not _objects_may_touch(mesh):
         return Segments.empty(), np.zeros((0, 2), np.int64)
-    v, f = mesh.vertices, mesh.faces
-    p0, p1, p2 = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    lo = np.minimum(np.minimum(p0, p1), p2)
-    hi = np.maximum(np.maximum(p0, p1), p2)
-    del p0, p1, p2
-    d = hi - lo
-    ext = np.maximum(np.maximum(d[:, 0], d[:, 1]), d[:, 2])
-    del d
-    cell = 1.0 * float(np.median(ext)) if len(ext) else 1.0
-    cell = max(cell, mesh.diagonal * 1e-9)
     n_obj = len(mesh.object_names)
-    # objects' faces are contiguous (Mesh.from_objects concatenates them): boxes by reduceat
     fo = mesh.face_object
-    grouped = bool(np.all(fo[1:] >= fo[:-1]))
+    grouped = bool(np.all(fo[1:] >= fo[:-1]))   # as Mesh.from_objects makes them
     order = np.arange(len(fo)) if grouped else np.argsort(fo, kind="stable")
     counts = np.bincount(fo, minlength=n_obj)
     offsets = np.concatenate([[0], np.cumsum(counts)])
     present = np.flatnonzero(counts)
+    vert_off = _object_vertex_offsets(mesh, offsets, present) if grouped else None
+    # face boxes only where some search needs them (np.empty leaves the other rows untouched)
+    lo, hi = np.empty((len(fo), 3)), np.empty((len(fo), 3))
+    filled = np.zeros(n_obj, bool)
+
+    def boxes(objs):
+        for k in objs:
+            if not filled[k]:
+                f = order[offsets[k]:offsets[k + 1]]
+                lo[f], hi[f] = _face_boxes(mesh, f)
+                filled[k] = True
+
     obj_lo = np.full((n_obj, 3), np.inf)
     obj_hi = np.full((n_obj, 3), -np.inf)
-    if len(present):
-        obj_lo[present] = np.minimum.reduceat(lo if grouped else lo[order], offsets[present], axis=0)
-        obj_hi[present] = np.maximum.reduceat(hi if grouped else hi[order], offsets[present], axis=0)
+    if vert_off is not None:
+        for k in present:
+            pts = mesh.vertices[vert_off[k]:vert_off[k + 1]]
+            obj_lo[k], obj_hi[k] = pts.min(axis=0), pts.max(axis=0)
+    else:
+        boxes(present)
+        for k in present:
+            f = order[offsets[k]:offsets[k + 1]]
+            obj_lo[k], obj_hi[k] = lo[f].min(axis=0), hi[f].max(axis=0)
     overlap = np.all((obj_lo[:, None] <= obj_hi[None]) & (obj_lo[None] <= obj_hi[:, None]), axis=2)
     np.fill_diagonal(overlap, False)
+    touching = list(zip(*np.nonzero(np.triu(overlap))))
+    copy_of = mesh.cache.get("copy_of") if grouped and within_objects else None
+    if copy_of is None or len(copy_of) != n_obj:
+        copy_of = list(range(n_obj))
+    copy_of = [r if r != k and _translated_copy(mesh, vert_off, r, k) else k for k, r in enumerate(copy_of)]
+    searched = [k for k in present if copy_of[k] == k] if within_objects else []
+    boxes(sorted({int(k) for pair in touching for k in pair} | set(searched)))
+    sample = order[np.concatenate([np.arange(offsets[k], offsets[k + 1]) for k in np.flatnonzero(filled)]
+                                  + [np.zeros(0, np.int64)])]
+    ext = (hi[sample] - lo[sample]).max(axis=1)
+    cell = 1.0 * float(np.median(ext)) if len(ext) else 1.0
+    cell = max(cell, mesh.diagonal * 1e-9)
     cell = max(cell, 2.0 * float((mesh.bounds[1] - mesh.bounds[0]).max()) / (1 << (AXIS_BITS - 1)))
     origin = mesh.bounds[0] - cell  # cell coordinates from 0 to under 2 ** AXIS_BITS
     faces = mesh.faces
     parts_p, parts_k, parts_a, parts_b = [], [], [], []
 
     def exact(fi, fj):
-        # faces sharing a vertex meet along their shared edge or corner, not through each other
-        a, b = faces[fi], faces[fj]
-        share = np.zeros(len(fi), bool)
-        for r in range(3):
-            for c in range(3):
-                share |= a[:, r] == b[:, c]
-        p, k, fa, fb = triangle_pairs_segments(mesh, fi[~share], fj[~share])
+        fi, fj = _apart(faces, fi, fj)
+        p, k, fa, fb = triangle_pairs_segments(mesh, fi, fj)
         parts_p.append(p); parts_k.append(k); parts_a.append(fa); parts_b.append(fb)
 
-    for a, b in zip(*np.nonzero(np.triu(overlap))):  # between objects: only inside box overlaps
+    for a, b in touching:  # between objects: only inside their boxes' overlap
         olo, ohi = np.maximum(obj_lo[a], obj_lo[b]), np.minimum(obj_hi[a], obj_hi[b])
         side = []
         for k in (a, b):
@@ -256,9 +331,22 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
         for fi, fj in cross_pairs(lo, hi, side[0], side[1], origin, cell):
             exact(np.minimum(fi, fj), np.maximum(fi, fj))
     if within_objects:
+        unsafe: dict[int, tuple] = {}   # per searched object: its pairs a copy must re-test
         for k in present:
-            for fi, fj in self_pairs(lo, hi, order[offsets[k]:offsets[k + 1]], origin, cell):
+            r = copy_of[k]
+            if r != k:
+                li, lj = unsafe[r]
+                exact(li + offsets[k], lj + offsets[k])
+                continue
+            keep_i, keep_j = [], []
+            pad = 1e-6 * cell  # boxes a little larger: a copy's rounding cannot add a pair
+            for fi, fj in self_pairs(lo, hi, order[offsets[k]:offsets[k + 1]], origin, cell, pad):
+                fi, fj = _apart(faces, fi, fj)
                 exact(fi, fj)
+                near = ~_safely_separated(mesh, fi, fj)
+                keep_i.append(fi[near] - offsets[k]); keep_j.append(fj[near] - offsets[k])
+            unsafe[k] = (np.concatenate(keep_i + [np.zeros(0, np.int64)]),
+                         np.concatenate(keep_j + [np.zeros(0, np.int64)]))
     if not parts_p or sum(len(x) for x in parts_p) == 0:
         return Segments.empty(), np.zeros((0, 2), np.int64)
     p = np.concatenate(parts_p)

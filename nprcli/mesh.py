@@ -429,6 +429,9 @@ class Mesh:
         d["face_areas"], d["_edge_table"] = joined.areas, (joined.edges, joined.face_edges, joined.counts, joined.halves)
         d["_winding_flipped"], d["edge_cos_dihedral"] = joined.flipped, joined.cos
         mesh.cache["vertex_normal_sums"] = joined.vertex_sums
+        # objects whose cleaned faces are another's (copies): their view-independent results
+        # can start from that object's (see intersections.self_intersections)
+        mesh.cache["copy_of"] = [j if cleaned[i].faces is cleaned[j].faces else i for i, j in enumerate(repeat_of)]
         report.zero_area = int((mesh.face_areas <= mesh.area_epsilon).sum())
         return mesh
 

@@ -48,3 +48,27 @@ def test_separate_objects_have_no_intersection_lines():
     pipe = Pipeline(mesh, cam, Features(types=("contour", "intersection"), hidden_needed=True))
     assert not [s for s in pipe.strokes if s.kind == "intersection"]
     assert pipe.stats.counts["intersection_segments"] == 0
+
+
+def test_copies_of_a_self_intersecting_object_match_a_full_search():
+    """Translated copies reuse the first object's candidate pairs; what they find must equal
+    searching every copy from scratch."""
+    from nprcli.intersections import intersection_segments
+    from nprcli.mesh import Mesh
+    from nprcli.mesh_io import RawObject
+
+    (va, fa), (vb, fb) = icosphere(3), icosphere(3, 0.8, (0.9, 0.2, 0.1))  # one object through itself
+    v = np.vstack([va, vb])
+    f = np.vstack([fa, fb + len(va)])
+    objs = [RawObject(f"o{i}", v + np.array([4.0 * i, 0.5 * i, 0.0]), f) for i in range(3)]
+    mesh = Mesh.from_objects(objs)
+    assert mesh.cache["copy_of"] == [0, 0, 0]
+    fast, fast_pairs = intersection_segments(mesh, within_objects=True)
+    del mesh.cache["copy_of"]
+    full, full_pairs = intersection_segments(mesh, within_objects=True)
+    assert len(fast) > 0 and len(fast) == len(full)
+    assert np.array_equal(fast_pairs, full_pairs)
+    assert np.allclose(fast.p, full.p, atol=1e-12)
+    # every copy has the same curve, moved with it
+    per_object = np.bincount(mesh.face_object[fast_pairs[:, 0]], minlength=3)
+    assert per_object[0] > 0 and np.all(per_object == per_object[0])

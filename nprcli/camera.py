@@ -103,10 +103,11 @@ class Camera:
 
 
 def orbit_camera(vertices: np.ndarray, width: int, height: int, view=DEFAULT_VIEW, fov_deg=30.0,
-                 ortho=False, margin=0.05, up=(0.0, 1.0, 0.0), target=None) -> Camera:
+                 ortho=False, margin=0.05, up=(0.0, 1.0, 0.0), target=None, bounds=None) -> Camera:
     """A camera orbiting the bounding-box centre at (azimuth, elevation) degrees, placed so that
-    every vertex fits inside the image with ``margin`` (fraction of the image) on each side."""
-    lo, hi = vertices.min(0), vertices.max(0)
+    every vertex fits inside the image with ``margin`` (fraction of the image) on each side.
+    ``bounds`` (2, 3): the vertices' box, when known."""
+    lo, hi = (vertices.min(0), vertices.max(0)) if bounds is None else (bounds[0], bounds[1])
     centre = 0.5 * (lo + hi) if target is None else np.asarray(target, np.float64)
     az, el = np.radians(view[0]), np.radians(view[1])
     up = np.asarray(up, np.float64)
@@ -135,8 +136,10 @@ def orbit_camera(vertices: np.ndarray, width: int, height: int, view=DEFAULT_VIE
     tan_v = np.tan(np.radians(fov_deg) / 2) * fill
     tan_h = tan_v * aspect
     dist = radius
+    c0 = (sample - centre) @ probe.rotation.T
+    start = centre
     for step in range(12):  # fit the distance, then pan so the model's image is centred; repeat
-        c = (sample - centre) @ probe.rotation.T
+        c = c0 - (centre - start) @ probe.rotation.T   # the pan moves every point alike
         # the point at camera-frame (x, y, z) sits at depth D + z when the eye is at distance D
         need = np.maximum(np.abs(c[:, 0]) / tan_h, np.abs(c[:, 1]) / tan_v) - c[:, 2]
         dist = max(float(need.max()), float(np.max(-c[:, 2])) + 1e-3 * radius, 1e-9)

@@ -242,6 +242,18 @@ def _objects_may_touch(mesh: Mesh) -> bool:
     n_obj = len(mesh.object_names)
     if n_obj < 2:
         return False
+    fo = mesh.face_object
+    if np.all(fo[1:] >= fo[:-1]):  # objects own ascending vertex ranges (Mesh.from_objects)
+        counts = np.bincount(fo, minlength=n_obj)
+        offsets = np.concatenate([[0], np.cumsum(counts)])
+        present = np.flatnonzero(counts)
+        vo = _object_vertex_offsets(mesh, offsets, present)
+        boxes = np.array([[mesh.vertices[vo[k]:vo[k + 1]].min(0), mesh.vertices[vo[k]:vo[k + 1]].max(0)]
+                          for k in present])
+        lo, hi = boxes[:, 0], boxes[:, 1]
+        overlap = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
+        np.fill_diagonal(overlap, False)
+        return bool(overlap.any())
     vobj = np.zeros(len(mesh.vertices), np.int64)  # objects never share vertices
     for k in range(3):
         vobj[mesh.faces[:, k]] = mesh.face_object

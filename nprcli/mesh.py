@@ -416,6 +416,7 @@ class Mesh:
                 hi = np.max([v.max(0) for v in nonempty], axis=0)
                 diagonal = float(np.linalg.norm(hi - lo)) or 1.0
             else:
+                lo = hi = np.zeros(3)
                 diagonal = 1.0
             joined = _Assembly(cleaned, (diagonal * 1e-12) ** 2)
             list(run(joined.fill, range(len(cleaned))))
@@ -426,6 +427,8 @@ class Mesh:
         owner = np.repeat(np.arange(len(cleaned), dtype=np.int32), np.diff(joined.f_off))
         mesh = cls(vertices, joined.faces, owner, [o.name for o in objects], report)
         d = mesh.__dict__  # the cached properties, already computed
+        if len(vertices):
+            d["bounds"] = np.stack([lo, hi])
         d["face_areas"], d["_edge_table"] = joined.areas, (joined.edges, joined.face_edges, joined.counts, joined.halves)
         d["_winding_flipped"], d["edge_cos_dihedral"] = joined.flipped, joined.cos
         mesh.cache["vertex_normal_sums"] = joined.vertex_sums

@@ -99,7 +99,7 @@ def make_camera(spec: CameraSpec, mesh: Mesh, width: int, height: int, margin: f
         return cam
     view = spec.view if spec.view is not None else (35.0, 20.0)
     return orbit_camera(mesh.vertices, width, height, view, spec.fov, spec.ortho, margin,
-                        up=spec.up, target=spec.target)
+                        up=spec.up, target=spec.target, bounds=mesh.bounds)
 
 
 def frame_path(path: str, frame: int) -> str:
@@ -119,7 +119,8 @@ def frame_cameras(req: RenderRequest, mesh: Mesh, width: int, height: int, margi
         return [make_camera(req.camera, mesh, width, height, margin)]
     az0, el = req.camera.view if req.camera.view is not None else (35.0, 20.0)
     cams = [orbit_camera(mesh.vertices, width, height, (az0 + 360.0 * k / req.frames, el), req.camera.fov,
-                         req.camera.ortho, margin, up=req.camera.up, target=req.camera.target)
+                         req.camera.ortho, margin, up=req.camera.up, target=req.camera.target,
+                         bounds=mesh.bounds)
             for k in range(req.frames)]
     if not req.camera.ortho:  # one distance for the whole turn, so the model does not breathe
         dist = max(float(np.linalg.norm(c.eye - c.target)) for c in cams)

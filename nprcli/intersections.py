@@ -210,6 +210,9 @@ def _safely_separated(mesh: Mesh, fa: np.ndarray, fb: np.ndarray) -> np.ndarray:
 
 def _object_vertex_offsets(mesh: Mesh, offsets: np.ndarray, present: np.ndarray) -> np.ndarray:
     """(n_obj + 1,) first vertex id of each object (objects own contiguous vertex ranges)."""
+    known = mesh.cache.get("object_vertex_offsets")
+    if known is not None and len(known) == len(offsets):
+        return np.asarray(known, np.int64)
     out = np.zeros(len(offsets), np.int64)
     out[-1] = len(mesh.vertices)
     if len(present):
@@ -222,6 +225,21 @@ def _face_boxes(mesh: Mesh, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     v, t = mesh.vertices, mesh.faces[f]
     p0, p1, p2 = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
     return np.minimum(np.minimum(p0, p1), p2), np.maximum(np.maximum(p0, p1), p2)
+
+
+def _object_bounds(mesh: Mesh, offsets: np.ndarray, present: np.ndarray):
+    """(n_obj, 3) lower and upper corners of each object's vertices (objects with ascending,
+    contiguous vertex ranges); empty objects get inverted boxes."""
+    known = mesh.cache.get("object_bounds")
+    if known is not None and len(known) == len(offsets) - 1:
+        return known[:, 0], known[:, 1]
+    vo = _object_vertex_offsets(mesh, offsets, present)
+    lo = np.full((len(offsets) - 1, 3), np.inf)
+    hi = np.full((len(offsets) - 1, 3), -np.inf)
+    for k in present:
+        pts = mesh.vertices[vo[k]:vo[k + 1]]
+        lo[k], hi[k] = pts.min(axis=0), pts.max(axis=0)
+    return lo, hi
 
 
 def _translated_copy(mesh: Mesh, vert_off, r: int, k: int) -> bool:
@@ -247,10 +265,8 @@ def _objects_may_touch(mesh: Mesh) -> bool:
         counts = np.bincount(fo, minlength=n_obj)
         offsets = np.concatenate([[0], np.cumsum(counts)])
         present = np.flatnonzero(counts)
-        vo = _object_vertex_offsets(mesh, offsets, present)
-        boxes = np.array([[mesh.vertices[vo[k]:vo[k + 1]].min(0), mesh.vertices[vo[k]:vo[k + 1]].max(0)]
-                          for k in present])
-        lo, hi = boxes[:, 0], boxes[:, 1]
+        lo, hi = _object_bounds(mesh, offsets, present)
+        lo, hi = lo[present], hi[present]
         overlap = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
         np.fill_diagonal(overlap, False)
         return bool(overlap.any())
@@ -295,13 +311,11 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
                 lo[f], hi[f] = _face_boxes(mesh, f)
                 filled[k] = True
 
-    obj_lo = np.full((n_obj, 3), np.inf)
-    obj_hi = np.full((n_obj, 3), -np.inf)
     if vert_off is not None:
-        for k in present:
-            pts = mesh.vertices[vert_off[k]:vert_off[k + 1]]
-            obj_lo[k], obj_hi[k] = pts.min(axis=0), pts.max(axis=0)
+        obj_lo, obj_hi = _object_bounds(mesh, offsets, present)
     else:
+        obj_lo = np.full((n_obj, 3), np.inf)
+        obj_hi = np.full((n_obj, 3), -np.inf)
         boxes(present)
         for k in present:
             f = order[offsets[k]:offsets[k + 1]]

@@ -410,10 +410,10 @@ class Mesh:
                 for name in ("welded", "degenerate_dropped", "duplicate_faces_dropped", "unreferenced_dropped",
                              "faces_reoriented"):
                     setattr(report, name, getattr(report, name) + getattr(part, name))
-            nonempty = [c.vertices for c in cleaned if len(c.vertices)]
-            if nonempty:
-                lo = np.min([v.min(0) for v in nonempty], axis=0)
-                hi = np.max([v.max(0) for v in nonempty], axis=0)
+            boxes = np.array([[c.vertices.min(0), c.vertices.max(0)] if len(c.vertices) else
+                              [np.full(3, np.inf), np.full(3, -np.inf)] for c in cleaned]).reshape(-1, 2, 3)
+            if any(len(c.vertices) for c in cleaned):
+                lo, hi = boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)
                 diagonal = float(np.linalg.norm(hi - lo)) or 1.0
             else:
                 lo = hi = np.zeros(3)
@@ -434,6 +434,8 @@ class Mesh:
         mesh.cache["vertex_normal_sums"] = joined.vertex_sums
         # objects whose cleaned faces are another's (copies): their view-independent results
         # can start from that object's (see intersections.self_intersections)
+        mesh.cache["object_vertex_offsets"] = joined.v_off  # (n_obj + 1,) vertex range of each object
+        mesh.cache["object_bounds"] = boxes                 # (n_obj, 2, 3) box of each object's vertices
         mesh.cache["copy_of"] = [j if cleaned[i].faces is cleaned[j].faces else i for i, j in enumerate(repeat_of)]
         report.zero_area = int((mesh.face_areas <= mesh.area_epsilon).sum())
         return mesh

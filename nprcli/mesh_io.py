@@ -9,7 +9,6 @@ are flattened with their node transforms and each geometry stays a separate obje
 from __future__ import annotations
 
 import os
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -98,65 +97,14 @@ def _fan(polys: list[list[int]]) -> np.ndarray:
     return np.concatenate(tris)
 
 
-def _numbers(lines: list[str], dtype) -> tuple[np.ndarray, np.ndarray]:
-    """Parse whitespace-separated numbers of many lines at C speed.
-
-    Returns (values (T,), tokens per line (L,)). Tokens are counted from the bytes, so there is
-    no Python loop over lines.
-    """
-    if not lines:
-        return np.zeros(0, dtype), np.zeros(0, np.int64)
-    joined = "\n".join(lines)
-    b = np.frombuffer(joined.encode("ascii", "replace"), np.uint8)
-    space = (b == 32) | (b == 9) | (b == 13)
-    newline = b == 10
-    sep = space | newline
-    starts = ~sep & np.concatenate([[True], sep[:-1]])
-    line_of = np.cumsum(newline)
-    counts = np.bincount(line_of[starts], minlength=len(lines))
-    values = np.fromstring(joined, sep=" ", dtype=np.float64 if dtype is float else np.int64)
-    if len(values) != int(counts.sum()):  # fromstring stops silently at a bad token
-        bad = next((t for t in joined.split() if not _is_number(t, dtype)), "?")
-        raise ValueError(f"bad number '{bad[:40]}'")
-    return values, counts
-
-
-def _is_number(token: str, dtype) -> bool:
-    try:
-        (float if dtype is float else int)(token)
-        return True
-    except ValueError:
-        return False
-
-
 def _read_obj(p: Path) -> list[RawObject]:
-    text = p.read_bytes().decode("utf-8")
-    lines = text.splitlines()
-    vert_lines = [ln[2:] for ln in lines if ln.startswith("v ")]
-    face_lines, breaks = [], []  # breaks: (number of face lines before an 'o', name)
-    for ln in lines:
-        if ln.startswith("f "):
-            face_lines.append(ln[2:])
-        elif ln.startswith("o "):
-            breaks.append((len(face_lines), ln[2:].strip()))
-    v, vcount = _numbers(vert_lines, float)
-    if len(vcount) and vcount.min() < 3:
-        raise NprError(f"{p}: corrupt OBJ file (a 'v' line has fewer than 3 coordinates)")
-    if len(vcount) and (vcount == vcount[0]).all():
-        vertices = v.reshape(len(vcount), -1)[:, :3]
-    else:
-        ends = np.cumsum(vcount)
-        first = ends - vcount
-        vertices = np.stack([v[first], v[first + 1], v[first + 2]], axis=1) if len(vcount) else np.zeros((0, 3))
-    stripped = [re.sub(r"/\S*", "", ln) for ln in face_lines] if any("/" in ln for ln in face_lines[:1000] + face_lines[-10:]) else face_lines
-    if stripped is face_lines and any("/" in ln for ln in face_lines):
-        stripped = [re.sub(r"/\S*", "", ln) for ln in face_lines]
-    idx, fcount = _numbers(stripped, int)
+    from .obj_reader import read_obj
+    vertices, idx, fcount, breaks = read_obj(p)
     nv = len(vertices)
     idx = np.where(idx > 0, idx - 1, nv + idx)
     # objects: split the face lines at 'o' statements
     cuts = [(0, p.stem)] + [(k, name or f"object{i + 1}") for i, (k, name) in enumerate(breaks)]
-    cuts.append((len(face_lines), ""))
+    cuts.append((len(fcount), ""))
     line_start = np.concatenate([[0], np.cumsum(fcount)])
     result = []
     for (a, name), (b, _) in zip(cuts[:-1], cuts[1:]):
@@ -165,8 +113,6 @@ def _read_obj(p: Path) -> list[RawObject]:
         faces = _fan_flat(idx[line_start[a]:line_start[b]], fcount[a:b])
         if len(faces):
             result.append(RawObject(name, vertices, faces))
-    if len(result) == 1 and len(cuts) > 2:
-        result[0].name = result[0].name
     return [_compact(o) for o in result] if len(result) > 1 else result
 
 
@@ -184,8 +130,11 @@ def _fan_flat(idx: np.ndarray, counts: np.ndarray) -> np.ndarray:
 
 def _compact(o: RawObject) -> RawObject:
     """Keep only the vertices an object references (OBJ objects share one vertex list)."""
-    used, inverse = np.unique(o.faces, return_inverse=True)
-    return RawObject(o.name, o.vertices[used], inverse.reshape(-1, 3).astype(np.int64))
+    lo = int(o.faces.min())
+    hit = np.bincount((o.faces - lo).reshape(-1)) > 0    # a count, not a sort: objects are big
+    used = np.flatnonzero(hit)
+    rank = np.cumsum(hit) - 1
+    return RawObject(o.name, o.vertices[used + lo], rank[o.faces - lo].astype(np.int64))
 
 
 def _read_off(p: Path) -> list[RawObject]:

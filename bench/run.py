@@ -109,42 +109,89 @@ SCALE_SCRIPT = r"""
 import json, resource, sys, time
 import numpy as np
 t0 = time.perf_counter()
-from nprcli.camera import orbit_camera
 from nprcli.mesh import Mesh
 from nprcli.mesh_io import RawObject, load_objects
-from nprcli.pipeline import Features, Pipeline
 from nprcli.stats import Stats
 from nprcli.render import RenderRequest, render
-name, copies, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+name, copies, spacing, lines, out = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), sys.argv[4], sys.argv[5]
 stats = Stats()
 with stats.stage("load"):
     base = load_objects(name)[0]
     ext = base.vertices.max(0) - base.vertices.min(0)
     side = int(round(copies ** 0.5))
-    objs = [RawObject(f"c{i}", base.vertices + np.array([(i % side) * ext[0] * 1.1, 0, (i // side) * ext[2] * 1.3]),
+    objs = [RawObject(f"c{i}", base.vertices + np.array([(i % side) * ext[0] * 1.1 * spacing, 0,
+                                                           (i // side) * ext[2] * 1.3 * spacing]),
                       base.faces) for i in range(copies)]
     mesh = Mesh.from_objects(objs)
-render(RenderRequest(name, [(out, "svg")]), stats, mesh)
+render(RenderRequest(name, [(out, "svg")], lines=lines.split(",") if lines else None), stats, mesh)
 d = stats.as_dict()
 d["process_seconds"] = time.perf_counter() - t0
 d["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 print(json.dumps(d))
 """
 
+SCENES = [  # label, model, copies, spacing (1 = apart, < 1 = passing through each other), line types
+    ("bunny", "stanford-bunny.obj", 1, 1.0, ""),
+    ("nefertiti", "nefertiti.obj", 1, 1.0, ""),
+    ("36 bunnies", "stanford-bunny.obj", 36, 1.0, ""),
+    ("36 bunnies + intersections", "stanford-bunny.obj", 36, 1.0, "contour,boundary,crease,intersection"),
+    ("36 bunnies overlapping + int.", "stanford-bunny.obj", 36, 0.6, "contour,boundary,crease,intersection"),
+]
 
-def scale() -> None:
-    print("## Scale: whole render to SVG (1024x1024, default style), in one process")
-    print(f"{'scene':26s} {'faces':>9s} {'seconds':>8s} {'peak MB':>8s}  top stages")
+
+def scale(repeat: int = 3) -> None:
+    print("## Scale: whole render to SVG (1024x1024, default style), scene built in one process")
+    print(f"(best and median of {repeat} runs: this VM's speed drifts by 30% between runs)")
+    print(f"{'scene':32s} {'faces':>9s} {'best s':>7s} {'median':>7s} {'peak MB':>8s}  top stages (best run)")
     with tempfile.TemporaryDirectory() as tmp:
-        for name, copies in (("stanford-bunny.obj", 1), ("nefertiti.obj", 1), ("stanford-bunny.obj", 36)):
-            r = subprocess.run([sys.executable, "-c", SCALE_SCRIPT, str(MODELS / name), str(copies), f"{tmp}/o.svg"],
-                               capture_output=True, text=True, check=True)
-            d = json.loads(r.stdout.strip().splitlines()[-1])
-            top = sorted(d["stages"].items(), key=lambda kv: -kv[1])[:5]
-            label = name if copies == 1 else f"{copies} x {name}"
-            print(f"{label:26s} {d['counts']['faces']:9d} {d['process_seconds']:8.2f} {d['peak_mb']:8.0f}  "
-                  + ", ".join(f"{k} {v:.2f}" for k, v in top))
-    print("(targets for 36 bunnies = 2.5M faces: < 2.5 s, < 2 GB; Line Art ~2.7 s, Freestyle ~14 s)")
+        for label, name, copies, spacing, lines in SCENES:
+            runs = []
+            for _ in range(repeat):
+                r = subprocess.run([sys.executable, "-c", SCALE_SCRIPT, str(MODELS / name), str(copies), str(spacing),
+                                    lines, f"{tmp}/o.svg"], capture_output=True, text=True, check=True)
+                runs.append(json.loads(r.stdout.strip().splitlines()[-1]))
+            best = min(runs, key=lambda d: d["process_seconds"])
+            med = statistics.median(d["process_seconds"] for d in runs)
+            top = sorted(best["stages"].items(), key=lambda kv: -kv[1])[:5]
+            print(f"{label:32s} {best['counts']['faces']:9d} {best['process_seconds']:7.2f} {med:7.2f} "
+                  f"{max(d['peak_mb'] for d in runs):8.0f}  " + ", ".join(f"{k} {v:.2f}" for k, v in top))
+        big = Path(tmp) / "bunnies36.obj"
+        _write_copies(MODELS / "stanford-bunny.obj", 36, big)
+        t, st = timed_process(["render", str(big), "-o", f"{tmp}/b.svg"], repeat=repeat)
+        print(f"{'36 bunnies from a 96 MB OBJ':32s} {st['counts']['faces']:9d} {'':7s} {t:7.2f} {'':8s}  "
+              f"whole npr process; load {st['stages']['load']:.2f}")
+    print("(targets, 36 bunnies = 2.5M faces: < 2.5 s and < 2 GB; with intersection lines < 5 s, half of"
+          " Line Art's 10 s; Line Art ~2.7 s without them, Freestyle ~14 s)")
+    print()
+
+
+def _write_copies(model: Path, copies: int, dest: Path) -> None:
+    """An OBJ of ``copies`` side-by-side copies of ``model``, one ``o`` object each."""
+    sys.path.insert(0, str(ROOT))
+    from nprcli.mesh_io import load_objects
+    base = load_objects(model)[0]
+    ext = base.vertices.max(0) - base.vertices.min(0)
+    side = int(round(copies ** 0.5))
+    offset = 1
+    with open(dest, "w") as fh:
+        for i in range(copies):
+            fh.write(f"o copy{i}\n")
+            np.savetxt(fh, base.vertices + np.array([(i % side) * ext[0] * 1.1, 0, (i // side) * ext[2] * 1.3]),
+                       fmt="v %.6f %.6f %.6f")
+            np.savetxt(fh, base.faces + offset, fmt="f %d %d %d")
+            offset += len(base.vertices)
+
+
+def line_types() -> None:
+    print("## Curvature lines on nefertiti (100k faces, 1024x1024, whole process)")
+    with tempfile.TemporaryDirectory() as tmp:
+        for lines in ("contour", "contour,suggestive", "contour,ridge,valley"):
+            t, st = timed_process(["render", str(MODELS / "nefertiti.obj"), "-o", f"{tmp}/n.svg", "--lines", lines],
+                                  repeat=3)
+            parts = {k: round(v, 2) for k, v in st["stages"].items()
+                     if k in ("curvature", "suggestive", "ridges_valleys", "contours", "visibility")}
+            n = {k: v for k, v in st["counts"].items() if k.endswith("_segments") and v}
+            print(f"{lines:22s} {t:6.2f} s   {parts}   {n}")
     print()
 
 
@@ -180,7 +227,7 @@ def accuracy() -> None:
 
 
 def main() -> None:
-    which = sys.argv[1:] or ["e2e", "sweep", "rays", "scale", "textured", "fills", "accuracy"]
+    which = sys.argv[1:] or ["e2e", "sweep", "rays", "scale", "lines", "textured", "fills", "accuracy"]
     if "e2e" in which:
         end_to_end()
     if "sweep" in which:
@@ -189,6 +236,8 @@ def main() -> None:
         ray_throughput()
     if "scale" in which:
         scale()
+    if "lines" in which:
+        line_types()
     if "textured" in which:
         textured()
     if "fills" in which:

@@ -145,14 +145,24 @@ def refine_near_contours(mesh: Mesh, corner_normals: np.ndarray, crease_edges: n
 def _geometric_normals_at(mesh: Mesh, cn: np.ndarray, vertex_mask: np.ndarray) -> np.ndarray:
     """New vertices on smooth edges take their normals from the refined geometry (area-weighted
     over their faces), so the contour computed from the normals is the refined surface's own and
-    rays toward it do not cross the sheet they lie on; other vertices keep their normals."""
-    from .mesh import scatter_add
-    acc = scatter_add(mesh.faces.reshape(-1), np.repeat(mesh._face_cross, 3, axis=0), len(mesh.vertices))
+    rays toward it do not cross the sheet they lie on; other vertices keep their normals. Only
+    the faces around those vertices are looked at."""
+    from .mesh import face_cross
+    out = np.array(cn, copy=True)
+    if not vertex_mask.any():
+        return out
+    touch = np.flatnonzero(vertex_mask[mesh.faces].any(axis=1))
+    f = mesh.faces[touch]
+    cross = face_cross(mesh.vertices, f)
+    acc = np.zeros((len(mesh.vertices), 3))
+    for c in range(3):  # the same sums as over every face: other faces add nothing here
+        acc[:, c] = sum(np.bincount(f[:, k], weights=cross[:, c], minlength=len(mesh.vertices)) for k in range(3))
     length = np.linalg.norm(acc, axis=1, keepdims=True)
     ok = (length[:, 0] > 0) & vertex_mask
-    geo = acc[mesh.faces] / np.where(length > 0, length, 1.0)[mesh.faces]
-    use = ok[mesh.faces][..., None]
-    return np.where(use, geo, cn)
+    geo = acc[f] / np.where(length > 0, length, 1.0)[f]
+    use = ok[f][..., None]
+    out[touch] = np.where(use, geo, out[touch])
+    return out
 
 
 def _face_errors(mesh: Mesh, cn: np.ndarray, camera: Camera, faces: np.ndarray) -> np.ndarray:

@@ -93,12 +93,15 @@ def cross_pairs(lo, hi, ids_a, ids_b, origin, cell):
         yield _keep(lo, hi, ids_a[oa[i]], ids_b[ob[j]], ka[i], origin, cell)
 
 
-def self_pairs(lo, hi, ids, origin, cell, pad: float = 0.0):
+def self_pairs(lo, hi, ids, origin, cell, pad: float = 0.0, faces=None):
     """Yield candidate pairs (i < j) of faces in ``ids`` (ascending) whose boxes, grown by
-    ``pad``, overlap; each once."""
+    ``pad``, overlap; each once. With ``faces`` (the mesh's (F, 3)), pairs sharing a vertex
+    are dropped first: on a surface mesh they are nearly all of a cell's pairs (98 % on the
+    bunny), and the vertex test is cheaper than the box test."""
     if len(ids) < 2:
         return
     lo, hi = lo[ids] - pad, hi[ids] + pad   # local: row r is face ids[r]
+    local_faces = None if faces is None else faces[ids]
     local = np.arange(len(ids))
     key, owner = _cell_entries(lo, hi, local, origin, cell)
     order = np.argsort(key, kind="stable")
@@ -111,8 +114,11 @@ def self_pairs(lo, hi, ids, origin, cell, pad: float = 0.0):
         c = later[f:l]
         i = np.repeat(np.arange(f, l), c)
         j = i + 1 + (np.arange(len(i)) - np.repeat(np.cumsum(c) - c, c))
-        fi, fj = owner[i], owner[j]
-        fi, fj = _keep(lo, hi, np.minimum(fi, fj), np.maximum(fi, fj), key[i], origin, cell)
+        fi, fj, kk = owner[i], owner[j], key[i]
+        if local_faces is not None:
+            apart = _no_shared_vertex(local_faces[fi], local_faces[fj])
+            fi, fj, kk = fi[apart], fj[apart], kk[apart]
+        fi, fj = _keep(lo, hi, np.minimum(fi, fj), np.maximum(fi, fj), kk, origin, cell)
         yield ids[fi], ids[fj]
 
 
@@ -179,15 +185,20 @@ def triangle_pairs_segments(mesh: Mesh, fa: np.ndarray, fb: np.ndarray):
     return p, keys, fa[good], fb[good]
 
 
-def _apart(faces: np.ndarray, fi: np.ndarray, fj: np.ndarray):
-    """The pairs that share no vertex: faces sharing one meet along their shared edge or
-    corner, not through each other."""
-    a, b = faces[fi], faces[fj]
-    share = np.zeros(len(fi), bool)
+def _no_shared_vertex(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(K,) True where faces a (K, 3) and b (K, 3) have no vertex in common."""
+    share = np.zeros(len(a), bool)
     for r in range(3):
         for c in range(3):
             share |= a[:, r] == b[:, c]
-    return fi[~share], fj[~share]
+    return ~share
+
+
+def _apart(faces: np.ndarray, fi: np.ndarray, fj: np.ndarray):
+    """The pairs that share no vertex: faces sharing one meet along their shared edge or
+    corner, not through each other."""
+    ok = _no_shared_vertex(faces[fi], faces[fj])
+    return fi[ok], fj[ok]
 
 
 SEPARATION = 1e-6  # relative plane distance beyond which rounding cannot make two faces cross
@@ -366,7 +377,7 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
                 continue
             keep_i, keep_j = [], []
             pad = 1e-6 * cell  # boxes a little larger: a copy's rounding cannot add a pair
-            for fi, fj in self_pairs(lo, hi, order[offsets[k]:offsets[k + 1]], origin, cell, pad):
+            for fi, fj in self_pairs(lo, hi, order[offsets[k]:offsets[k + 1]], origin, cell, pad, faces):
                 fi, fj = _apart(faces, fi, fj)
                 exact(fi, fj)
                 near = ~_safely_separated(mesh, fi, fj)

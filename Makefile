@@ -9,6 +9,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -e '.[test]'
+	$(BIN)/python -m compileall -q nprcli
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -22,6 +23,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)
+	$(BIN)/python -m compileall -q nprcli  # byte-compiled once, even where PYTHONDONTWRITEBYTECODE is set
 	$(BIN)/python -m bench.run
 
 clean:

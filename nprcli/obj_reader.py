@@ -15,6 +15,7 @@ import numpy as np
 from .errors import NprError
 
 SPACE, TAB, CR, LF, SLASH = 32, 9, 13, 10, 47
+RUNS_MAX = 20_000  # blocks of consecutive selected lines cut out one by one, up to this many
 
 
 class _Lines:
@@ -22,8 +23,10 @@ class _Lines:
     start (L,) first byte of each line, end (L,) one past its newline (or the buffer's end)."""
 
     def __init__(self, raw: bytes):
-        b = np.frombuffer(raw, np.uint8).copy()
-        b[(b == TAB) | (b == CR)] = SPACE
+        b = np.frombuffer(raw, np.uint8)
+        if raw.find(b"\t") >= 0 or raw.find(b"\r") >= 0:  # most files have neither: no copy
+            b = b.copy()
+            b[(b == TAB) | (b == CR)] = SPACE
         nl = np.flatnonzero(b == LF)
         self.b = b
         start = np.concatenate([[0], nl + 1])
@@ -42,12 +45,17 @@ class _Lines:
         """The bytes of the selected lines, back to back (writable), and where each line starts
         in them."""
         s, e = self.start[lines], self.end[lines]
+        length = e - s
+        head = np.cumsum(length) - length
+        run = np.flatnonzero(np.concatenate([[True], lines[1:] != lines[:-1] + 1]))  # consecutive lines
+        if len(run) <= RUNS_MAX:  # whole blocks of v (or f) lines, as exporters write them
+            ends = np.append(run[1:], len(lines)) - 1
+            return np.concatenate([self.b[a:z] for a, z in zip(s[run].tolist(), e[ends].tolist())]), head
         edge = np.zeros(len(self.b) + 1, np.int8)   # +1 where a selected run starts, -1 where it ends
         edge[s] += 1   # starts are distinct, and so are ends: no repeated index in either
         edge[e] -= 1   # (an end that is the next selected line's start cancels to 0)
         mask = np.cumsum(edge[:-1], dtype=np.int8).view(bool)
-        length = e - s
-        return self.b[mask], np.cumsum(length) - length
+        return self.b[mask], head
 
     def numbers(self, lines: np.ndarray, dtype, drop_after_slash: bool = False):
         """Parse the selected lines (minus their first letter): (values (T,), tokens per line (K,))."""

@@ -21,7 +21,7 @@ def _decades(lo: float, hi: float) -> list[float]:
 def panel(draw: ImageDraw.ImageDraw, box, series: dict, title: str, xlabel: str, ylabel: str):
     """series: label -> (x (N,), y (N,)) positive values, drawn as connected markers."""
     x0, y0, x1, y1 = box
-    left, right, top, bottom = x0 + 62, x1 - 10, y0 + 24, y1 - 40
+    left, right, top, bottom = x0 + 62, x1 - 10, y0 + 38, y1 - 40  # title, then the y unit, above
     xs = np.concatenate([np.asarray(v[0], float) for v in series.values()])
     ys = np.concatenate([np.asarray(v[1], float) for v in series.values()])
     xs, ys = xs[xs > 0], ys[ys > 0]
@@ -47,7 +47,7 @@ def panel(draw: ImageDraw.ImageDraw, box, series: dict, title: str, xlabel: str,
             draw.text((x0 + 4, ty(d) - 6), f"{d:g}", fill=(0, 0, 0))
     draw.text((left, y0 + 4), title, fill=(0, 0, 0))
     draw.text(((left + right) // 2 - 40, bottom + 20), xlabel, fill=(0, 0, 0))
-    draw.text((x0 + 4, top - 14), ylabel, fill=(0, 0, 0))
+    draw.text((x0 + 4, y0 + 20), ylabel, fill=(0, 0, 0))
     for k, (label, (x, y)) in enumerate(series.items()):
         c = PALETTE[k % len(PALETTE)]
         pts = [(tx(a), ty(b)) for a, b in zip(x, y) if a > 0 and b > 0]

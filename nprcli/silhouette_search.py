@@ -26,7 +26,9 @@ import numpy as np
 from .camera import Camera
 from .mesh import Mesh
 
-DEFAULT_FRACTION = 0.02
+DEFAULT_FRACTION = 0.01
+GRAZING = 0.1           # |cos(normal, view)| of the faces whose edges explore_band tests
+BAND_ROUNDS = 3
 WEIGHT_POWER = 2.0
 WALK_STEPS = 6          # faces walked from a stale seed
 COHERENT_FRACTION = 0.25  # of the random fraction, still sampled each later frame
@@ -59,6 +61,12 @@ class _Tester:
             n = m.face_normals[need]
             self.facing[need] = n[:, 0] * view[:, 0] + n[:, 1] * view[:, 1] + n[:, 2] * view[:, 2]
         return self.facing[faces]
+
+    def grazes(self, faces: np.ndarray, limit: float) -> np.ndarray:
+        """(K,) True where the face's normal is within ``limit`` (|cos|) of perpendicular to
+        the view."""
+        length = np.linalg.norm(self.camera.view_vectors(self.mesh.face_centers[faces]), axis=-1)
+        return np.abs(self.face_values(faces)) < limit * np.maximum(length, 1e-300)
 
     def test(self, edges: np.ndarray) -> np.ndarray:
         """Test the untested among ``edges``; returns the newly found silhouette edges."""
@@ -115,6 +123,36 @@ def trace_loops(tester: _Tester, csr, seeds: np.ndarray) -> None:
         frontier = np.unique(frontier[~(visited[mesh.edges[frontier, 0]] & visited[mesh.edges[frontier, 1]])])
 
 
+def _vertex_faces(mesh: Mesh):
+    """CSR (offsets (V+1,), face ids) of the faces around each vertex."""
+    v = mesh.faces.reshape(-1)
+    order = np.argsort(v, kind="stable")
+    counts = np.bincount(v, minlength=len(mesh.vertices))
+    return np.concatenate([[0], np.cumsum(counts)]), np.repeat(np.arange(len(mesh.faces)), 3)[order]
+
+
+def explore_band(tester: _Tester, csr, vertex_faces, rounds: int = BAND_ROUNDS,
+                 grazing: float = GRAZING) -> None:
+    """Small loops (a face or two flipped against their neighbours) hide where the surface
+    grazes the view, which is right beside the long loops. Around every silhouette vertex
+    found, test the edges of the fan faces that graze the view (|cos| below ``grazing``) and
+    trace what turns up; repeat while that finds more."""
+    mesh = tester.mesh
+    seen = np.zeros(len(mesh.faces), bool)
+    for _ in range(rounds):
+        verts = np.unique(mesh.edges[np.flatnonzero(tester.is_sil)].reshape(-1))
+        faces = np.unique(_incident(vertex_faces, verts))
+        faces = faces[~seen[faces]]
+        seen[faces] = True
+        if len(faces) == 0:
+            return
+        graze = faces[tester.grazes(faces, grazing)]
+        new = tester.test(mesh.face_edges[graze].reshape(-1))
+        if len(new) == 0:
+            return
+        trace_loops(tester, csr, new)
+
+
 def dihedral_weights(mesh: Mesh) -> np.ndarray:
     """Sampling weight per edge: its dihedral angle (radians) plus a floor so flat regions
     are still sampled; boundary edges weigh nothing (never silhouettes)."""
@@ -126,14 +164,18 @@ def dihedral_weights(mesh: Mesh) -> np.ndarray:
 
 
 def random_search(mesh: Mesh, camera: Camera, fraction: float = DEFAULT_FRACTION, seed: int = 0,
-                  weights: np.ndarray | None = None, csr=None, rng=None) -> SearchResult:
-    """Test ``fraction`` of the edges at random (dihedral-weighted), trace the loops found."""
+                  weights: np.ndarray | None = None, csr=None, rng=None, vertex_faces=None,
+                  band: bool = True) -> SearchResult:
+    """Test ``fraction`` of the edges at random (dihedral-weighted), trace the loops found,
+    then look for small loops in the grazing band beside them (``band``)."""
     tester = _Tester(mesh, camera)
     csr = csr if csr is not None else _vertex_edges(mesh)
     rng = rng if rng is not None else np.random.default_rng(seed)
     sample = _sample(mesh, fraction, weights, rng)
     found = tester.test(sample)
     trace_loops(tester, csr, found)
+    if band:
+        explore_band(tester, csr, vertex_faces if vertex_faces is not None else _vertex_faces(mesh))
     return SearchResult(np.flatnonzero(tester.is_sil), tester.count, len(found), len(sample))
 
 
@@ -181,7 +223,8 @@ def _walk(tester: _Tester, seeds: np.ndarray, steps: int) -> np.ndarray:
 
 
 def coherent_search(mesh: Mesh, camera: Camera, previous: np.ndarray, fraction: float = DEFAULT_FRACTION,
-                    seed: int = 0, steps: int = WALK_STEPS, csr=None, weights=None, rng=None) -> SearchResult:
+                    seed: int = 0, steps: int = WALK_STEPS, csr=None, weights=None, rng=None,
+                    vertex_faces=None, band: bool = True) -> SearchResult:
     """One frame seeded with the previous frame's silhouette edges (see the module notes)."""
     tester = _Tester(mesh, camera)
     csr = csr if csr is not None else _vertex_edges(mesh)
@@ -194,6 +237,8 @@ def coherent_search(mesh: Mesh, camera: Camera, previous: np.ndarray, fraction: 
     fresh = tester.test(sample)
     seeds = np.unique(np.concatenate([still, moved, fresh]))
     trace_loops(tester, csr, seeds)
+    if band:
+        explore_band(tester, csr, vertex_faces if vertex_faces is not None else _vertex_faces(mesh))
     return SearchResult(np.flatnonzero(tester.is_sil), tester.count, len(seeds), len(sample))
 
 
@@ -211,15 +256,18 @@ class SilhouetteTracker:
 
     def __post_init__(self):
         self._csr = _vertex_edges(self.mesh)
+        self._vertex_faces = _vertex_faces(self.mesh)
         self._weights = dihedral_weights(self.mesh)
         self._rng = np.random.default_rng(self.seed)
 
     def frame(self, camera: Camera) -> SearchResult:
         if self.previous is None:
-            r = random_search(self.mesh, camera, self.fraction, weights=self._weights, csr=self._csr, rng=self._rng)
+            r = random_search(self.mesh, camera, self.fraction, weights=self._weights, csr=self._csr, rng=self._rng,
+                              vertex_faces=self._vertex_faces)
         else:
             r = coherent_search(self.mesh, camera, self.previous, self.fraction, steps=self.steps,
-                                csr=self._csr, weights=self._weights, rng=self._rng)
+                                csr=self._csr, weights=self._weights, rng=self._rng,
+                                vertex_faces=self._vertex_faces)
         self.previous = r.edges
         self.history.append(r)
         return r

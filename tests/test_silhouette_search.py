@@ -45,15 +45,18 @@ def test_bunny_single_frame(bunny):
     truth = silhouette_edges(bunny, cam)
     n = len(bunny.edges)
     rows = []
-    for f in (0.005, 0.02, 0.05):
+    for f in (0.005, 0.01, 0.05):
         r = random_search(bunny, cam, fraction=f, seed=0)
         assert np.isin(r.edges, truth).all()            # never a false silhouette
         rows.append((f, recall(bunny, cam, r.edges, truth), r.edges_tested / n))
     print("\nbunny (fraction, recall, tested):", [tuple(round(x, 4) for x in row) for row in rows])
     # the long loops are found from any edge; the misses are loops of a few edges no sample hit
     f, rec, tested = rows[1]
-    assert tested < 0.10 and rec > 0.85
+    assert tested < 0.10 and rec > 0.9
     assert rows[2][1] > rows[0][1]
+    # the grazing band beside the loops found holds small loops no sample hit
+    plain = random_search(bunny, cam, fraction=0.01, seed=0, band=False)
+    assert recall(bunny, cam, plain.edges, truth) < rec
 
 
 def test_bunny_turntable_coherence(bunny):

@@ -44,7 +44,7 @@ def main():
               "buffer comparison; appel: one ray per chain, QI propagated at crossings.")
 @click.option("--silhouette-search", type=click.Choice(["exhaustive", "random"]), default="exhaustive",
               show_default=True, help="random: Markosian et al.'s randomized search (seeded by the previous frame).")
-@click.option("--fraction", type=click.FloatRange(0, 1, min_open=True), default=0.01, show_default=True,
+@click.option("--fraction", type=click.FloatRange(0, 1, min_open=True), default=0.02, show_default=True,
               help="With --silhouette-search random: fraction of edges sampled (tracing the loops found "
                    "tests more; --stats counts all).")
 @click.option("--frames", type=click.IntRange(1, 100000), default=None,

@@ -44,7 +44,7 @@ class Features:
     method: str = "object"                 # object | image (Sobel edges on the G-buffer)
     image_edges: str = "combined"          # color | depth | normal | combined
     silhouette_search: str = "exhaustive"  # exhaustive | random (Markosian et al.)
-    fraction: float = 0.01                 # edges sampled by the random search (tracing adds more)
+    fraction: float = 0.02                 # edges sampled by the random search (tracing adds more)
 
 
 def stage(fn):

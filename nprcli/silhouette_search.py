@@ -3,9 +3,11 @@
 Instead of testing every mesh edge for a front/back change, test a random fraction of them,
 chosen with probability growing with the dihedral angle (sharp edges are silhouettes far more
 often than flat ones), then trace every silhouette edge found along its loop: silhouette edges
-meet at shared vertices, so the edges around each silhouette vertex are tested until the loop
-closes or ends. Long loops are found from any one of their edges, so a small fraction finds
-nearly all of the silhouette's length; what it misses are small loops no sample hit.
+meet at shared vertices, so at each end the edges around the vertex are tried, turning through
+the back-facing side, until the facing flips. Long loops are found from any one of their edges.
+What sampling misses are small loops (a face or two flipped against their neighbours, common
+on scans); they sit in the band where the surface grazes the view, beside the long loops, and
+a last pass tests the grazing faces around every silhouette vertex found.
 
 For frame sequences the previous frame's silhouette edges are the seeds: those still
 silhouettes are traced at once; from the others a short walk across faces moves toward the
@@ -26,9 +28,10 @@ import numpy as np
 from .camera import Camera
 from .mesh import Mesh
 
-DEFAULT_FRACTION = 0.01
-GRAZING = 0.1           # |cos(normal, view)| of the faces whose edges explore_band tests
-BAND_ROUNDS = 3
+DEFAULT_FRACTION = 0.02
+GRAZING = 0.12          # |cos(normal, view)| of the faces whose edges explore_band tests
+BAND_ROUNDS = 5
+MAX_TURN = 16           # edges tried around one vertex before a turn gives up
 WEIGHT_POWER = 2.0
 WALK_STEPS = 6          # faces walked from a stale seed
 COHERENT_FRACTION = 0.25  # of the random fraction, still sampled each later frame
@@ -86,16 +89,6 @@ class _Tester:
         return sil
 
 
-def _vertex_edges(mesh: Mesh):
-    """CSR (offsets (V+1,), edge ids) of the edges around each vertex."""
-    e = mesh.edges
-    v = np.concatenate([e[:, 0], e[:, 1]])
-    ids = np.concatenate([np.arange(len(e)), np.arange(len(e))])
-    order = np.argsort(v, kind="stable")
-    counts = np.bincount(v, minlength=len(mesh.vertices))
-    return np.concatenate([[0], np.cumsum(counts)]), ids[order]
-
-
 def _incident(csr, verts: np.ndarray) -> np.ndarray:
     off, ids = csr
     n = off[verts + 1] - off[verts]
@@ -104,23 +97,43 @@ def _incident(csr, verts: np.ndarray) -> np.ndarray:
     return ids[start + k]
 
 
-def trace_loops(tester: _Tester, csr, seeds: np.ndarray) -> None:
-    """Grow from silhouette edges through shared vertices, testing the edges around each
-    (a jagged mesh silhouette often has four silhouette edges at a vertex, so every edge of
-    the fan is tested, not just until the first continuation)."""
+def trace_loops(tester: _Tester, seeds: np.ndarray, max_turn: int = MAX_TURN) -> None:
+    """Follow silhouette loops from ``seeds`` (silhouette edge ids), Markosian-style: at each
+    end of a silhouette edge, turn around the end vertex through the back-facing faces, one
+    edge at a time, until the facing flips; that edge continues the loop. A turn costs about
+    half a vertex's edges instead of all of them; where several loops meet at a vertex, the
+    branches a turn does not reach are left to other seeds and to ``explore_band``."""
     mesh = tester.mesh
-    visited = np.zeros(len(mesh.vertices), bool)
-    frontier = seeds
+    faces, face_edges, edge_faces, edges = mesh.faces, mesh.face_edges, mesh.edge_faces, mesh.edges
+    expanded = np.zeros(len(edges), bool)
+    frontier = np.unique(seeds)
     while len(frontier):
-        verts = np.unique(mesh.edges[frontier].reshape(-1))
-        verts = verts[~visited[verts]]
-        if len(verts) == 0:
-            break
-        visited[verts] = True
-        around = _incident(csr, verts)
-        tester.test(around)
-        frontier = around[tester.is_sil[around]]
-        frontier = np.unique(frontier[~(visited[mesh.edges[frontier, 0]] & visited[mesh.edges[frontier, 1]])])
+        expanded[frontier] = True
+        came = np.repeat(frontier, 2)
+        v = edges[frontier].reshape(-1)
+        f0, f1 = edge_faces[came, 0], edge_faces[came, 1]
+        two = f1 >= 0
+        came, v, f0, f1 = came[two], v[two], f0[two], f1[two]
+        g = np.where(tester.face_values(f0) < 0, f0, f1)         # start on the back-facing side
+        found = []
+        for _ in range(max_turn):
+            if len(g) == 0:
+                break
+            r = np.arange(len(g))
+            j = np.argmax(faces[g] == v[:, None], axis=1)          # v's corner in face g
+            fe = face_edges[g]
+            a, b = fe[r, j], fe[r, (j + 2) % 3]                    # g's two edges at v
+            out = np.where(a == came, b, a)
+            tester.test(out)
+            hit = tester.is_sil[out]
+            found.append(out[hit])
+            g, v, out = g[~hit], v[~hit], out[~hit]
+            e0, e1 = edge_faces[out, 0], edge_faces[out, 1]
+            nxt = np.where(e0 == g, e1, e0)                         # across the edge, still back-facing
+            ok = (nxt >= 0) & (nxt != g)
+            g, v, came = nxt[ok], v[ok], out[ok]
+        new = np.unique(np.concatenate(found)) if found else np.zeros(0, np.int64)
+        frontier = new[~expanded[new]]
 
 
 def _vertex_faces(mesh: Mesh):
@@ -131,7 +144,7 @@ def _vertex_faces(mesh: Mesh):
     return np.concatenate([[0], np.cumsum(counts)]), np.repeat(np.arange(len(mesh.faces)), 3)[order]
 
 
-def explore_band(tester: _Tester, csr, vertex_faces, rounds: int = BAND_ROUNDS,
+def explore_band(tester: _Tester, vertex_faces, rounds: int = BAND_ROUNDS,
                  grazing: float = GRAZING) -> None:
     """Small loops (a face or two flipped against their neighbours) hide where the surface
     grazes the view, which is right beside the long loops. Around every silhouette vertex
@@ -150,7 +163,7 @@ def explore_band(tester: _Tester, csr, vertex_faces, rounds: int = BAND_ROUNDS,
         new = tester.test(mesh.face_edges[graze].reshape(-1))
         if len(new) == 0:
             return
-        trace_loops(tester, csr, new)
+        trace_loops(tester, new)
 
 
 def dihedral_weights(mesh: Mesh) -> np.ndarray:
@@ -164,18 +177,17 @@ def dihedral_weights(mesh: Mesh) -> np.ndarray:
 
 
 def random_search(mesh: Mesh, camera: Camera, fraction: float = DEFAULT_FRACTION, seed: int = 0,
-                  weights: np.ndarray | None = None, csr=None, rng=None, vertex_faces=None,
+                  weights: np.ndarray | None = None, rng=None, vertex_faces=None,
                   band: bool = True) -> SearchResult:
     """Test ``fraction`` of the edges at random (dihedral-weighted), trace the loops found,
     then look for small loops in the grazing band beside them (``band``)."""
     tester = _Tester(mesh, camera)
-    csr = csr if csr is not None else _vertex_edges(mesh)
     rng = rng if rng is not None else np.random.default_rng(seed)
     sample = _sample(mesh, fraction, weights, rng)
     found = tester.test(sample)
-    trace_loops(tester, csr, found)
+    trace_loops(tester, found)
     if band:
-        explore_band(tester, csr, vertex_faces if vertex_faces is not None else _vertex_faces(mesh))
+        explore_band(tester, vertex_faces if vertex_faces is not None else _vertex_faces(mesh))
     return SearchResult(np.flatnonzero(tester.is_sil), tester.count, len(found), len(sample))
 
 
@@ -223,11 +235,10 @@ def _walk(tester: _Tester, seeds: np.ndarray, steps: int) -> np.ndarray:
 
 
 def coherent_search(mesh: Mesh, camera: Camera, previous: np.ndarray, fraction: float = DEFAULT_FRACTION,
-                    seed: int = 0, steps: int = WALK_STEPS, csr=None, weights=None, rng=None,
+                    seed: int = 0, steps: int = WALK_STEPS, weights=None, rng=None,
                     vertex_faces=None, band: bool = True) -> SearchResult:
     """One frame seeded with the previous frame's silhouette edges (see the module notes)."""
     tester = _Tester(mesh, camera)
-    csr = csr if csr is not None else _vertex_edges(mesh)
     rng = rng if rng is not None else np.random.default_rng(seed)
     previous = np.asarray(previous, np.int64)
     still = tester.test(previous)
@@ -236,9 +247,9 @@ def coherent_search(mesh: Mesh, camera: Camera, previous: np.ndarray, fraction: 
     sample = _sample(mesh, fraction * COHERENT_FRACTION, weights, rng) if fraction > 0 else np.zeros(0, np.int64)
     fresh = tester.test(sample)
     seeds = np.unique(np.concatenate([still, moved, fresh]))
-    trace_loops(tester, csr, seeds)
+    trace_loops(tester, seeds)
     if band:
-        explore_band(tester, csr, vertex_faces if vertex_faces is not None else _vertex_faces(mesh))
+        explore_band(tester, vertex_faces if vertex_faces is not None else _vertex_faces(mesh))
     return SearchResult(np.flatnonzero(tester.is_sil), tester.count, len(seeds), len(sample))
 
 
@@ -255,19 +266,17 @@ class SilhouetteTracker:
     history: list = field(default_factory=list)
 
     def __post_init__(self):
-        self._csr = _vertex_edges(self.mesh)
         self._vertex_faces = _vertex_faces(self.mesh)
         self._weights = dihedral_weights(self.mesh)
         self._rng = np.random.default_rng(self.seed)
 
     def frame(self, camera: Camera) -> SearchResult:
         if self.previous is None:
-            r = random_search(self.mesh, camera, self.fraction, weights=self._weights, csr=self._csr, rng=self._rng,
+            r = random_search(self.mesh, camera, self.fraction, weights=self._weights, rng=self._rng,
                               vertex_faces=self._vertex_faces)
         else:
             r = coherent_search(self.mesh, camera, self.previous, self.fraction, steps=self.steps,
-                                csr=self._csr, weights=self._weights, rng=self._rng,
-                                vertex_faces=self._vertex_faces)
+                                weights=self._weights, rng=self._rng, vertex_faces=self._vertex_faces)
         self.previous = r.edges
         self.history.append(r)
         return r

@@ -59,6 +59,19 @@ def test_bunny_single_frame(bunny):
     assert recall(bunny, cam, plain.edges, truth) < rec
 
 
+def test_bunny_acceptance_over_seeds(bunny):
+    """At the default fraction: at least 95 % of the exhaustive length on average over seeds,
+    every run under 10 % of the edges tested."""
+    cam = orbit_camera(bunny.vertices, 1000, 1000)
+    truth = silhouette_edges(bunny, cam)
+    runs = [random_search(bunny, cam, seed=s) for s in range(8)]
+    recs = [recall(bunny, cam, r.edges, truth) for r in runs]
+    tested = [r.edges_tested / len(bunny.edges) for r in runs]
+    print(f"\nbunny, 8 seeds: recall mean {np.mean(recs):.4f} min {min(recs):.4f}; tested max {max(tested):.4f}")
+    assert np.mean(recs) >= 0.95 and min(recs) > 0.92
+    assert max(tested) < 0.10
+
+
 def test_bunny_turntable_coherence(bunny):
     tracker = SilhouetteTracker(bunny, fraction=0.02, seed=0)
     n = len(bunny.edges)

@@ -253,17 +253,39 @@ def _object_bounds(mesh: Mesh, offsets: np.ndarray, present: np.ndarray):
     return lo, hi
 
 
-def _translated_copy(mesh: Mesh, vert_off, r: int, k: int) -> bool:
-    """Whether object k's vertices are object r's moved by one translation (to rounding)."""
-    if vert_off is None:
-        return False
-    a = mesh.vertices[vert_off[r]:vert_off[r] + (vert_off[r + 1] - vert_off[r])]
-    b = mesh.vertices[vert_off[k]:vert_off[k] + len(a)]
-    if len(a) == 0 or len(b) != len(a) or vert_off[k + 1] - vert_off[k] != len(a):
+def _translated(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether points b (N, 3) are points a moved by one translation (to rounding)."""
+    if len(a) == 0 or len(b) != len(a):
         return False
     d = b - a
     size = float(np.abs(a - a[0]).max()) or 1.0
     return float(np.abs(d - d[0]).max()) <= 1e-11 * size
+
+
+def _find_copies(mesh: Mesh, order: np.ndarray, offsets: np.ndarray, present: np.ndarray, vert_off) -> list[int]:
+    """For each object, an earlier object it is a translated copy of (the same faces on
+    correspondingly numbered vertices), else itself. Mesh.from_objects has found objects with
+    the same cleaned faces already; any other mesh (a refined one) is compared here."""
+    n_obj = len(offsets) - 1
+    known = mesh.cache.get("copy_of")
+    if known is not None and len(known) == n_obj and vert_off is not None:
+        return [r if r != k and _translated(mesh.vertices[vert_off[r]:vert_off[r + 1]],
+                                            mesh.vertices[vert_off[k]:vert_off[k + 1]]) else k
+                for k, r in enumerate(known)]
+    out = list(range(n_obj))
+    firsts: dict[tuple, list] = {}
+    for k in present:
+        fv = mesh.faces[order[offsets[k]:offsets[k + 1]]]
+        verts = np.unique(fv)
+        local = np.searchsorted(verts, fv)
+        bucket = firsts.setdefault((len(fv), len(verts)), [])
+        for r, r_verts, r_local in bucket:
+            if np.array_equal(local, r_local) and _translated(mesh.vertices[r_verts], mesh.vertices[verts]):
+                out[k] = r
+                break
+        else:
+            bucket.append((k, verts, local))
+    return out
 
 
 def _objects_may_touch(mesh: Mesh) -> bool:
@@ -334,10 +356,7 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
     overlap = np.all((obj_lo[:, None] <= obj_hi[None]) & (obj_lo[None] <= obj_hi[:, None]), axis=2)
     np.fill_diagonal(overlap, False)
     touching = list(zip(*np.nonzero(np.triu(overlap))))
-    copy_of = mesh.cache.get("copy_of") if grouped and within_objects else None
-    if copy_of is None or len(copy_of) != n_obj:
-        copy_of = list(range(n_obj))
-    copy_of = [r if r != k and _translated_copy(mesh, vert_off, r, k) else k for k, r in enumerate(copy_of)]
+    copy_of = _find_copies(mesh, order, offsets, present, vert_off) if within_objects else list(range(n_obj))
     searched = [k for k in present if copy_of[k] == k] if within_objects else []
     boxes(sorted({int(k) for pair in touching for k in pair} | set(searched)))
     sample = order[np.concatenate([np.arange(offsets[k], offsets[k + 1]) for k in np.flatnonzero(filled)]
@@ -370,18 +389,19 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
     if within_objects:
         unsafe: dict[int, tuple] = {}   # per searched object: its pairs a copy must re-test
         for k in present:
+            own = order[offsets[k]:offsets[k + 1]]          # ascending: local index = position
             r = copy_of[k]
             if r != k:
                 li, lj = unsafe[r]
-                exact(li + offsets[k], lj + offsets[k])
+                exact(own[li], own[lj])
                 continue
             keep_i, keep_j = [], []
             pad = 1e-6 * cell  # boxes a little larger: a copy's rounding cannot add a pair
-            for fi, fj in self_pairs(lo, hi, order[offsets[k]:offsets[k + 1]], origin, cell, pad, faces):
+            for fi, fj in self_pairs(lo, hi, own, origin, cell, pad, faces):
                 fi, fj = _apart(faces, fi, fj)
                 exact(fi, fj)
                 near = ~_safely_separated(mesh, fi, fj)
-                keep_i.append(fi[near] - offsets[k]); keep_j.append(fj[near] - offsets[k])
+                keep_i.append(np.searchsorted(own, fi[near])); keep_j.append(np.searchsorted(own, fj[near]))
             unsafe[k] = (np.concatenate(keep_i + [np.zeros(0, np.int64)]),
                          np.concatenate(keep_j + [np.zeros(0, np.int64)]))
     if not parts_p or sum(len(x) for x in parts_p) == 0:

@@ -72,3 +72,30 @@ def test_copies_of_a_self_intersecting_object_match_a_full_search():
     # every copy has the same curve, moved with it
     per_object = np.bincount(mesh.face_object[fast_pairs[:, 0]], minlength=3)
     assert per_object[0] > 0 and np.all(per_object == per_object[0])
+
+
+def test_copies_found_in_a_mesh_not_built_by_from_objects(monkeypatch):
+    """A refined mesh has its faces out of object order and no record of copies: they are
+    compared there, and what they find equals a full search."""
+    from nprcli import intersections
+    from nprcli.intersections import intersection_segments
+    from nprcli.mesh import Mesh
+    from nprcli.mesh_io import RawObject
+
+    (va, fa), (vb, fb) = icosphere(3), icosphere(3, 0.8, (0.9, 0.2, 0.1))
+    v = np.vstack([va, vb])
+    f = np.vstack([fa, fb + len(va)])
+    joined = Mesh.from_objects([RawObject(f"o{i}", v + np.array([4.0 * i, 0.5 * i, 0.0]), f) for i in range(3)])
+    fo = joined.face_object
+    position = np.arange(len(fo)) - np.searchsorted(fo, fo)             # within its object
+    order = np.lexsort((fo, position))                                  # objects interleaved
+    mesh = Mesh(joined.vertices, joined.faces[order], fo[order], joined.object_names)
+    offsets = np.concatenate([[0], np.cumsum(np.bincount(fo))])
+    found = intersections._find_copies(mesh, np.argsort(mesh.face_object, kind="stable"), offsets,
+                                       np.arange(3), None)
+    assert found == [0, 0, 0]
+    fast, fast_pairs = intersection_segments(mesh, within_objects=True)
+    monkeypatch.setattr(intersections, "_find_copies", lambda m, o, off, present, vo: list(range(len(off) - 1)))
+    full, full_pairs = intersection_segments(mesh, within_objects=True)
+    assert len(fast) > 0 and np.array_equal(fast_pairs, full_pairs)
+    assert np.allclose(fast.p, full.p, atol=1e-12)

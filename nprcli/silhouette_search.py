@@ -45,6 +45,11 @@ class SearchResult:
     sampled: int = 0             # edges tested at random
 
 
+def _centers(mesh: Mesh, faces: np.ndarray) -> np.ndarray:
+    """(K, 3) centroids of the given faces (the same bits as ``face_centers[faces]``)."""
+    return mesh.vertices[mesh.faces[faces]].mean(axis=1)
+
+
 class _Tester:
     """Front/back tests of edges, each counted once; face facing computed on demand."""
 
@@ -60,15 +65,15 @@ class _Tester:
         if len(need):
             need = np.unique(need)
             m = self.mesh
-            view = self.camera.view_vectors(m.face_centers[need])
-            n = m.face_normals[need]
+            view = self.camera.view_vectors(_centers(m, need))
+            n = m.normals_of(need)
             self.facing[need] = n[:, 0] * view[:, 0] + n[:, 1] * view[:, 1] + n[:, 2] * view[:, 2]
         return self.facing[faces]
 
     def grazes(self, faces: np.ndarray, limit: float) -> np.ndarray:
         """(K,) True where the face's normal is within ``limit`` (|cos|) of perpendicular to
         the view."""
-        length = np.linalg.norm(self.camera.view_vectors(self.mesh.face_centers[faces]), axis=-1)
+        length = np.linalg.norm(self.camera.view_vectors(_centers(self.mesh, faces)), axis=-1)
         return np.abs(self.face_values(faces)) < limit * np.maximum(length, 1e-300)
 
     def test(self, edges: np.ndarray) -> np.ndarray:

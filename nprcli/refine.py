@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .camera import Camera
+from .corners import CornerNormals
 from .mesh import Mesh
 
 
@@ -142,15 +143,14 @@ def refine_near_contours(mesh: Mesh, corner_normals: np.ndarray, crease_edges: n
     return Refined(cur, cn, cur_creases, levels, split)  # levels == 0: the very same mesh
 
 
-def _geometric_normals_at(mesh: Mesh, cn: np.ndarray, vertex_mask: np.ndarray) -> np.ndarray:
+def _geometric_normals_at(mesh: Mesh, cn, vertex_mask: np.ndarray):
     """New vertices on smooth edges take their normals from the refined geometry (area-weighted
     over their faces), so the contour computed from the normals is the refined surface's own and
     rays toward it do not cross the sheet they lie on; other vertices keep their normals. Only
     the faces around those vertices are looked at."""
     from .mesh import face_cross
-    out = np.array(cn, copy=True)
     if not vertex_mask.any():
-        return out
+        return cn
     touch = np.flatnonzero(vertex_mask[mesh.faces].any(axis=1))
     f = mesh.faces[touch]
     cross = face_cross(mesh.vertices, f)
@@ -159,10 +159,34 @@ def _geometric_normals_at(mesh: Mesh, cn: np.ndarray, vertex_mask: np.ndarray) -
         acc[:, c] = sum(np.bincount(f[:, k], weights=cross[:, c], minlength=len(mesh.vertices)) for k in range(3))
     length = np.linalg.norm(acc, axis=1, keepdims=True)
     ok = (length[:, 0] > 0) & vertex_mask
+    if isinstance(cn, CornerNormals):  # one new row per such vertex, its corners relabelled
+        verts = np.flatnonzero(ok)
+        row = np.full(len(mesh.vertices), -1, np.int64)
+        row[verts] = len(cn.table) + np.arange(len(verts))
+        new_row = row[mesh.faces]
+        label = np.where(new_row >= 0, new_row, cn.label)
+        table = np.vstack([cn.table, acc[verts] / length[verts]])
+        return CornerNormals(table, label, np.concatenate([cn.vertex, verts]))
+    out = np.array(cn, copy=True)
     geo = acc[f] / np.where(length > 0, length, 1.0)[f]
     use = ok[f][..., None]
     out[touch] = np.where(use, geo, out[touch])
     return out
+
+
+def _joined_normals(cn, faces_out: list, normals_out: list):
+    """The split mesh's corner normals: (F, 3, 3) parts joined, or for CornerNormals the kept
+    faces' labels (first part) followed by one new row per corner of every new face."""
+    if not isinstance(cn, CornerNormals):
+        return np.concatenate(normals_out)
+    rows = [cn.table] + [n.reshape(-1, 3) for n in normals_out[1:]]
+    start = len(cn.table)
+    labels = [normals_out[0]]
+    for n in normals_out[1:]:
+        labels.append(start + np.arange(3 * len(n)).reshape(-1, 3))
+        start += 3 * len(n)
+    vertex = np.concatenate([cn.vertex] + [f.reshape(-1) for f in faces_out[1:]])
+    return CornerNormals(np.vstack(rows), np.concatenate(labels), vertex)
 
 
 def _face_errors(mesh: Mesh, cn: np.ndarray, camera: Camera, faces: np.ndarray) -> np.ndarray:
@@ -233,9 +257,11 @@ def _split(mesh: Mesh, cn: np.ndarray, cut: np.ndarray, crease_keys: np.ndarray)
     vertices = np.vstack([mesh.vertices, new_pos])
     # per face, per edge k: midpoint normal from this face's own corner normals (canonical order)
     faces_out, normals_out, owner_out = [], [], []
+    grouped = isinstance(cn, CornerNormals)  # keep it so: kept faces keep their labels, no copies
     n_cut = cut[fe].sum(axis=1)
     keep = n_cut == 0
-    faces_out.append(f[keep]); normals_out.append(cn[keep]); owner_out.append(mesh.face_object[keep])
+    faces_out.append(f[keep]); owner_out.append(mesh.face_object[keep])
+    normals_out.append(cn.label[keep] if grouped else cn[keep])
     for count in (1, 3):
         sel = np.flatnonzero(n_cut == count)
         if len(sel) == 0:
@@ -286,4 +312,4 @@ def _split(mesh: Mesh, cn: np.ndarray, cut: np.ndarray, crease_keys: np.ndarray)
         rest = crease_keys[~np.isin(crease_keys, old_keys)]
         rest_e = np.stack([rest // (nv + 1), rest % (nv + 1)], axis=1)
         crease_keys = np.concatenate([_edge_keys(rest_e, nv2), _edge_keys(halves, nv2)])
-    return new, np.concatenate(normals_out), crease_keys, smooth_cut
+    return new, _joined_normals(cn, faces_out, normals_out), crease_keys, smooth_cut

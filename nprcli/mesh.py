@@ -193,6 +193,23 @@ class CleanReport:
     faces_reoriented: int = 0
 
 
+SPLIT_SORT = 2_000_000  # keys from here are sorted in two halves on two threads
+
+
+def _stable_order(keys: np.ndarray, middle: int) -> np.ndarray:
+    """``np.argsort(keys, kind="stable")``; big arrays as two halves (keys below ``middle`` and
+    the rest) sorted on two threads. Equal keys fall in one half and keep their order there, so
+    the result is the same."""
+    if len(keys) < SPLIT_SORT:
+        return np.argsort(keys, kind="stable")
+    low = keys < middle
+    parts = [np.flatnonzero(low), np.flatnonzero(~low)]
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        orders = list(pool.map(lambda ids: ids[np.argsort(keys[ids], kind="stable")], parts))
+    return np.concatenate(orders)
+
+
 def _edge_table(f: np.ndarray, n_vertices: int):
     """(edges (E, 2) sorted rows, face_edges (F, 3), counts (E,), half-edges (E, 2) of the first
     two faces, -1 where none) for faces f; half-edge h = 3*face + k runs f[k] -> f[k+1]."""
@@ -200,7 +217,7 @@ def _edge_table(f: np.ndarray, n_vertices: int):
     end_v = f[:, [1, 2, 0]].reshape(-1)
     lo, hi = np.minimum(start_v, end_v), np.maximum(start_v, end_v)
     packed = lo * (n_vertices + 1) + hi
-    order = np.argsort(packed, kind="stable")    # stable: "first two faces" is deterministic
+    order = _stable_order(packed, (n_vertices // 2) * (n_vertices + 1))  # "first two faces" is deterministic
     sp = packed[order]
     new = np.empty(len(sp), bool)
     if len(sp):

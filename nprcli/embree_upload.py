@@ -38,8 +38,10 @@ def _library():
     import embreex
 
     root = os.path.dirname(embreex.__file__)
-    found = sorted(glob.glob(os.path.join(root, "..", "embreex.libs", "libembree4*"))
-                   + glob.glob(os.path.join(root, "libembree4*")))
+    found = sorted(glob.glob(os.path.join(root, "..", "embreex.libs", "libembree4*"))   # Linux wheels
+                   + glob.glob(os.path.join(root, ".dylibs", "libembree4*"))             # macOS wheels
+                   + glob.glob(os.path.join(root, "..", "embreex.libs", "embree4*.dll"))  # Windows wheels
+                   + glob.glob(os.path.join(root, "*embree4*")))
     if not found:
         return None
     lib = ctypes.CDLL(found[0])

@@ -12,9 +12,11 @@ PALETTE = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 1
 
 
 def _decades(lo: float, hi: float) -> list[float]:
-    """Tick values: powers of ten, with 2 and 5 between them when the range is short."""
+    """Tick values: powers of ten, with 2 and 5 between them when the range is short, and more
+    when it is under a decade (so every panel has ticks)."""
     ks = range(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
-    steps = (1, 2, 5) if math.log10(hi / lo) < 2.5 else (1,)
+    span = math.log10(hi / lo)
+    steps = (1, 1.5, 2, 3, 5, 7) if span < 1 else (1, 2, 5) if span < 2.5 else (1,)
     return [m * 10.0 ** k for k in ks for m in steps]
 
 

@@ -226,24 +226,14 @@ def accuracy() -> None:
     print()
 
 
+SECTIONS = {"e2e": end_to_end, "sweep": sweep_vs_brute, "rays": ray_throughput, "scale": scale,
+            "lines": line_types, "textured": textured, "fills": fills, "accuracy": accuracy}
+
+
 def main() -> None:
-    which = sys.argv[1:] or ["e2e", "sweep", "rays", "scale", "lines", "textured", "fills", "accuracy"]
-    if "e2e" in which:
-        end_to_end()
-    if "sweep" in which:
-        sweep_vs_brute()
-    if "rays" in which:
-        ray_throughput()
-    if "scale" in which:
-        scale()
-    if "lines" in which:
-        line_types()
-    if "textured" in which:
-        textured()
-    if "fills" in which:
-        fills()
-    if "accuracy" in which:
-        accuracy()
+    for name in SECTIONS:  # in this order, whichever were asked for (all by default)
+        if not sys.argv[1:] or name in sys.argv[1:]:
+            SECTIONS[name]()
 
 
 if __name__ == "__main__":

@@ -219,16 +219,24 @@ def _safely_separated(mesh: Mesh, fa: np.ndarray, fb: np.ndarray) -> np.ndarray:
     return out
 
 
-def _object_vertex_offsets(mesh: Mesh, offsets: np.ndarray, present: np.ndarray) -> np.ndarray:
-    """(n_obj + 1,) first vertex id of each object (objects own contiguous vertex ranges)."""
+def _object_faces(mesh: Mesh):
+    """Faces by object: (order (F,) face ids grouped by object, ascending within each;
+    offsets (n_obj + 1,) so object k's faces are order[offsets[k]:offsets[k + 1]]; the objects
+    with faces; whether the faces were grouped already, as Mesh.from_objects makes them)."""
+    fo = mesh.face_object
+    grouped = bool(np.all(fo[1:] >= fo[:-1]))
+    order = np.arange(len(fo)) if grouped else np.argsort(fo, kind="stable")
+    counts = np.bincount(fo, minlength=len(mesh.object_names))
+    return order, np.concatenate([[0], np.cumsum(counts)]), np.flatnonzero(counts), grouped
+
+
+def _object_vertex_offsets(mesh: Mesh, offsets: np.ndarray):
+    """(n_obj + 1,) first vertex id of each object, as Mesh.from_objects recorded them (each
+    object owns a contiguous range); None for any other mesh."""
     known = mesh.cache.get("object_vertex_offsets")
     if known is not None and len(known) == len(offsets):
         return np.asarray(known, np.int64)
-    out = np.zeros(len(offsets), np.int64)
-    out[-1] = len(mesh.vertices)
-    if len(present):
-        out[present] = np.minimum.reduceat(mesh.faces.min(axis=1), offsets[present])
-    return out
+    return None
 
 
 def _face_boxes(mesh: Mesh, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -238,17 +246,17 @@ def _face_boxes(mesh: Mesh, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.minimum(np.minimum(p0, p1), p2), np.maximum(np.maximum(p0, p1), p2)
 
 
-def _object_bounds(mesh: Mesh, offsets: np.ndarray, present: np.ndarray):
-    """(n_obj, 3) lower and upper corners of each object's vertices (objects with ascending,
-    contiguous vertex ranges); empty objects get inverted boxes."""
+def _object_bounds(mesh: Mesh, order: np.ndarray, offsets: np.ndarray, present: np.ndarray):
+    """(n_obj, 3) lower and upper corners of each object's vertices: as Mesh.from_objects
+    recorded them, else from the vertices its faces use (faces of object k: order[offsets[k]:
+    offsets[k + 1]]); empty objects get inverted boxes."""
     known = mesh.cache.get("object_bounds")
     if known is not None and len(known) == len(offsets) - 1:
         return known[:, 0], known[:, 1]
-    vo = _object_vertex_offsets(mesh, offsets, present)
     lo = np.full((len(offsets) - 1, 3), np.inf)
     hi = np.full((len(offsets) - 1, 3), -np.inf)
     for k in present:
-        pts = mesh.vertices[vo[k]:vo[k + 1]]
+        pts = mesh.vertices[mesh.faces[order[offsets[k]:offsets[k + 1]]].reshape(-1)]
         lo[k], hi[k] = pts.min(axis=0), pts.max(axis=0)
     return lo, hi
 
@@ -289,32 +297,14 @@ def _find_copies(mesh: Mesh, order: np.ndarray, offsets: np.ndarray, present: np
 
 
 def _objects_may_touch(mesh: Mesh) -> bool:
-    """Whether any two objects' bounding boxes overlap (from vertices: cheap, no per-face work)."""
+    """Whether any two objects' bounding boxes overlap (no per-face work for meshes from
+    Mesh.from_objects, which recorded each object's box)."""
     n_obj = len(mesh.object_names)
     if n_obj < 2:
         return False
-    fo = mesh.face_object
-    if np.all(fo[1:] >= fo[:-1]):  # objects own ascending vertex ranges (Mesh.from_objects)
-        counts = np.bincount(fo, minlength=n_obj)
-        offsets = np.concatenate([[0], np.cumsum(counts)])
-        present = np.flatnonzero(counts)
-        lo, hi = _object_bounds(mesh, offsets, present)
-        lo, hi = lo[present], hi[present]
-        overlap = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
-        np.fill_diagonal(overlap, False)
-        return bool(overlap.any())
-    vobj = np.zeros(len(mesh.vertices), np.int64)  # objects never share vertices
-    for k in range(3):
-        vobj[mesh.faces[:, k]] = mesh.face_object
-    lo = np.full((n_obj, 3), np.inf)
-    hi = np.full((n_obj, 3), -np.inf)
-    order = np.argsort(vobj, kind="stable")
-    counts = np.bincount(vobj, minlength=n_obj)
-    present = np.flatnonzero(counts)
-    offsets = np.concatenate([[0], np.cumsum(counts)])[present]
-    v = mesh.vertices[order]
-    lo[present] = np.minimum.reduceat(v, offsets, axis=0)
-    hi[present] = np.maximum.reduceat(v, offsets, axis=0)
+    order, offsets, present, _ = _object_faces(mesh)
+    lo, hi = _object_bounds(mesh, order, offsets, present)
+    lo, hi = lo[present], hi[present]
     overlap = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
     np.fill_diagonal(overlap, False)
     return bool(overlap.any())
@@ -327,12 +317,8 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
         return Segments.empty(), np.zeros((0, 2), np.int64)
     n_obj = len(mesh.object_names)
     fo = mesh.face_object
-    grouped = bool(np.all(fo[1:] >= fo[:-1]))   # as Mesh.from_objects makes them
-    order = np.arange(len(fo)) if grouped else np.argsort(fo, kind="stable")
-    counts = np.bincount(fo, minlength=n_obj)
-    offsets = np.concatenate([[0], np.cumsum(counts)])
-    present = np.flatnonzero(counts)
-    vert_off = _object_vertex_offsets(mesh, offsets, present) if grouped else None
+    order, offsets, present, grouped = _object_faces(mesh)
+    vert_off = _object_vertex_offsets(mesh, offsets) if grouped else None
     # face boxes only where some search needs them (np.empty leaves the other rows untouched)
     lo, hi = np.empty((len(fo), 3)), np.empty((len(fo), 3))
     filled = np.zeros(n_obj, bool)
@@ -344,15 +330,7 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
                 lo[f], hi[f] = _face_boxes(mesh, f)
                 filled[k] = True
 
-    if vert_off is not None:
-        obj_lo, obj_hi = _object_bounds(mesh, offsets, present)
-    else:
-        obj_lo = np.full((n_obj, 3), np.inf)
-        obj_hi = np.full((n_obj, 3), -np.inf)
-        boxes(present)
-        for k in present:
-            f = order[offsets[k]:offsets[k + 1]]
-            obj_lo[k], obj_hi[k] = lo[f].min(axis=0), hi[f].max(axis=0)
+    obj_lo, obj_hi = _object_bounds(mesh, order, offsets, present)
     overlap = np.all((obj_lo[:, None] <= obj_hi[None]) & (obj_lo[None] <= obj_hi[:, None]), axis=2)
     np.fill_diagonal(overlap, False)
     touching = list(zip(*np.nonzero(np.triu(overlap))))
@@ -397,8 +375,7 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
                 continue
             keep_i, keep_j = [], []
             pad = 1e-6 * cell  # boxes a little larger: a copy's rounding cannot add a pair
-            for fi, fj in self_pairs(lo, hi, own, origin, cell, pad, faces):
-                fi, fj = _apart(faces, fi, fj)
+            for fi, fj in self_pairs(lo, hi, own, origin, cell, pad, faces):  # no shared vertex
                 exact(fi, fj)
                 near = ~_safely_separated(mesh, fi, fj)
                 keep_i.append(np.searchsorted(own, fi[near])); keep_j.append(np.searchsorted(own, fj[near]))

@@ -499,39 +499,9 @@ class Mesh:
     # --- edges ---------------------------------------------------------------------------
     @cached_property
     def _edge_table(self):
-        """Edges, face edges, counts and half-edges. Objects whose faces and vertices are
-        contiguous and ascending (as from_objects makes them) are done separately on two
-        threads; the result is identical to one global sort, since edges sort by vertex id."""
-        parts = self._object_ranges()
-        if parts is None:
-            return _edge_table(self.faces, len(self.vertices))
-        from concurrent.futures import ThreadPoolExecutor
-        with ThreadPoolExecutor(max_workers=2) as pool:
-            tables = list(pool.map(lambda r: _edge_table(self.faces[r[0]:r[1]], len(self.vertices)), parts))
-        edges, face_edges, counts, halves = [], [], [], []
-        e_off = 0
-        for (f0, _), (e, fe, c, h) in zip(parts, tables):
-            edges.append(e)
-            face_edges.append(fe + e_off)
-            counts.append(c)
-            halves.append(np.where(h >= 0, h + 3 * f0, -1))
-            e_off += len(e)
-        return (np.concatenate(edges), np.concatenate(face_edges), np.concatenate(counts),
-                np.concatenate(halves))
-
-    def _object_ranges(self):
-        """[(first face, end face)] per object when faces are grouped by ascending object and
-        each object's vertex ids lie above the previous object's; else None."""
-        fo = self.face_object
-        if len(self.object_names) < 2 or len(self.faces) < 200_000 or np.any(np.diff(fo) < 0):
-            return None
-        starts = np.flatnonzero(np.concatenate([[True], fo[1:] != fo[:-1]]))
-        ends = np.append(starts[1:], len(fo))
-        vmin = np.minimum.reduceat(self.faces.min(axis=1), starts)
-        vmax = np.maximum.reduceat(self.faces.max(axis=1), starts)
-        if np.any(vmin[1:] <= vmax[:-1]):
-            return None
-        return list(zip(starts.tolist(), ends.tolist()))
+        """Edges, face edges, counts and half-edges (see ``_edge_table``). Meshes from
+        from_objects have it already, made per object on the cleaning threads."""
+        return _edge_table(self.faces, len(self.vertices))
 
     @property
     def edges(self) -> np.ndarray:

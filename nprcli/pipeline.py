@@ -299,6 +299,7 @@ class Pipeline:
         if self.caster is None or self.caster.mesh is not self.surface:
             from .raycast import RayCaster
             self.caster = RayCaster(self.surface)
+        self.caster.corner_normals = self.surface_normals
         return self.caster
 
     @stage

@@ -18,15 +18,17 @@ SELF_EPS = 2e-5      # t_far shrink and re-cast step, in units of the scene diag
 MAX_LAYERS = 64      # at most this many surfaces counted along one ray
 THREAD_MIN_RAYS = 20000  # batches this large are split over two threads
 LOW_QUALITY_FACES = 1_000_000  # from here the BVH build outweighs its small traversal gain
+SHEET_TURN = 4.0     # a contour's own sheet: facets within this many corner-normal spreads
 
 
 class RayCaster:
     """A BVH over ``mesh`` (built once, reused for every ray of a render or a frame sequence)."""
 
-    def __init__(self, mesh: Mesh):
+    def __init__(self, mesh: Mesh, corner_normals=None):
         from embreex import rtcore_scene
 
         self.mesh = mesh
+        self.corner_normals = corner_normals  # the smooth surface the facets stand for (F, 3, 3)
         self.centre = 0.5 * (mesh.bounds[0] + mesh.bounds[1])
         self.scale = 1.0 / mesh.diagonal
         self.scene = rtcore_scene.EmbreeScene()
@@ -83,17 +85,36 @@ class RayCaster:
         res = self.scene.run(o, d, dists=far.copy(), output=1)
         return res["tfar"].astype(np.float64), res["primID"].astype(np.int64)
 
-    def count_occluders(self, points: np.ndarray, exclude_verts: np.ndarray, camera: Camera,
-                        eps: float = SELF_EPS, self_radius: np.ndarray | None = None,
-                        cap: int | None = None) -> np.ndarray:
+    def count_occluders(self, points: np.ndarray, own_verts: np.ndarray, camera: Camera,
+                        eps: float = SELF_EPS, sheet_radius: np.ndarray | None = None,
+                        sheet_face: np.ndarray | None = None, cap: int | None = None) -> np.ndarray:
         """Quantitative invisibility: surfaces crossed between the eye and each point.
 
-        points: (N, 3) world; exclude_verts: (N, K) vertex ids (-1 padded). Hits on faces that
-        touch any of these vertices are the point's own neighbourhood (an interpolated contour
-        grazes it) and are skipped, re-casting past them; so are hits closer to the point than
-        ``self_radius`` (N,) world units, where the grazing ray runs along its own sheet for
-        more than one ring of small faces. With ``cap``, a point stops once that many surfaces
-        are counted (its QI is then ``cap`` or more). Returns (N,) int32.
+        points: (N, 3) world. own_verts: (N, 3·G) vertex ids in G groups of three (-1 padded):
+        the faces a point lies on are those containing every vertex of one of its groups (a
+        contour point's carrying face, both faces of a crease, boundary or silhouette edge, the
+        two faces an intersection point lies on).
+
+        Two rules decide which hits are the point's own surface and do not count:
+
+        * Exact points (on mesh edges, or on a face of the mesh as drawn): the point lies on
+          the planes of its own faces, so a ray toward it meets them only at the point itself
+          (t ~ 0) or runs inside them (an edge-on face, which hides nothing). Only those faces
+          are skipped; every other face counts, however close, so on a coarse solid the faces
+          around a corner hide the back edges they really hide.
+        * Sheet points (``sheet_radius`` (N,) > 0 world units, carried by ``sheet_face`` (N,)):
+          an interpolated contour point stands for a point of the smooth surface where the view
+          ray is tangent. On the polygon it lies slightly off that surface, so its grazing ray
+          can clip facets of the same smooth sheet right beside it. A hit is such a clip only
+          when it is on the point's object, within ``sheet_radius`` of the point, and on a facet
+          that belongs to the carrying facet's smooth sheet: its normal turns from the carrying
+          facet's by at most SHEET_TURN times the angle the corner normals there turn from the
+          facet (the smooth surface's own bending over a facet or two). A real occluder in
+          front of a grazing ray faces the eye, which a facet of the grazing sheet cannot do, so
+          it always counts.
+
+        With ``cap``, a point stops once that many surfaces are counted (its QI is then ``cap``
+        or more). Returns (N,) int32.
         """
         n = len(points)
         qi = np.zeros(n, np.int32)
@@ -103,26 +124,29 @@ class RayCaster:
         org, d, dist = camera.ray_origins(points, back_off)
         org = self.to_local(org)
         remaining = dist * self.scale - eps       # stop just short of the point itself
-        radius = None if self_radius is None else self_radius * self.scale
-        owner = np.maximum(exclude_verts[:, 0], 0)
-        owner = self._vertex_face[owner]
+        sheet = sheet_radius is not None and bool(np.any(sheet_radius > 0))
+        if sheet:
+            radius = sheet_radius * self.scale
+            face_n = self.mesh.normals_of(sheet_face)
+            cos_turn = np.cos(np.minimum(SHEET_TURN * self._corner_spread(sheet_face), np.pi / 2))
         active = np.flatnonzero(remaining > 0)
         faces = self.mesh.faces
+        groups = own_verts.shape[1] // 3
         for _ in range(MAX_LAYERS):
             if len(active) == 0:
                 break
             t, face = self.first_hit(org[active], d[active], np.maximum(remaining[active], 0))
             hit = (face >= 0) & (t < remaining[active])
             active, t, face = active[hit], t[hit], face[hit]
-            own = np.zeros(len(active), bool)
-            ex = exclude_verts[active]
-            fv = faces[face]
-            for k in range(ex.shape[1]):
-                col = ex[:, k:k + 1]
-                own |= ((fv == col) & (col >= 0)).any(axis=1)
-            if radius is not None:  # only the point's own object can be its own sheet
-                same = self.mesh.face_object[face] == self.mesh.face_object[owner[active]]
-                own |= same & (remaining[active] - t < radius[active])
+            own = _on_own_face(faces[face], own_verts[active], groups)
+            if sheet:
+                a = active
+                near = (radius[a] > 0) & (remaining[a] - t < radius[a])
+                near &= self.mesh.face_object[face] == self.mesh.face_object[sheet_face[a]]
+                if near.any():
+                    k = np.flatnonzero(near)
+                    near[k] = _rowdot(self.mesh.normals_of(face[k]), face_n[a[k]]) >= cos_turn[a[k]]
+                own |= near
             qi[active] += ~own
             step = t + eps
             org[active] += d[active] * step[:, None]
@@ -131,6 +155,35 @@ class RayCaster:
             if cap is not None:
                 active = active[qi[active] < cap]
         return qi
+
+    def _corner_spread(self, faces: np.ndarray) -> np.ndarray:
+        """(K,) largest angle between a face's corner normals and its facet normal: how much
+        the smooth surface the face stands for bends away from it."""
+        cn = self.corner_normals if self.corner_normals is not None else self._plain_corner_normals
+        fn = self.mesh.normals_of(faces)
+        c = cn[faces]                                              # (K, 3, 3)
+        cos = np.einsum("kij,kj->ki", c, fn).min(axis=1)
+        return np.arccos(np.clip(cos, -1.0, 1.0))
+
+    @cached_property
+    def _plain_corner_normals(self):
+        return self.mesh.corner_normals()
+
+
+def _on_own_face(fv: np.ndarray, own: np.ndarray, groups: int) -> np.ndarray:
+    """(K,) True where face vertices fv (K, 3) contain every listed vertex of some group of
+    ``own`` (K, 3·groups); an empty group matches nothing."""
+    out = np.zeros(len(fv), bool)
+    for g in range(groups):
+        cols = own[:, 3 * g:3 * g + 3]
+        listed = cols >= 0
+        found = (fv[:, None, :] == cols[:, :, None]).any(axis=2) | ~listed
+        out |= found.all(axis=1) & listed.any(axis=1)
+    return out
+
+
+def _rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
 
 
 def _scatter(n: int, index: np.ndarray, values: np.ndarray) -> np.ndarray:

@@ -238,11 +238,11 @@ def _qi_on_pieces(proj: Projected, seg: Segments, piece: np.ndarray, t: np.ndarr
                   cap: int | None = None):
     pts, _, _ = point_on_piece(proj, piece, t, camera.ortho)
     rows = proj.lines.piece_seg[piece]
-    exclude = seg.verts[rows]
-    # only interpolated contours graze their own sheet; points on mesh edges sit exactly on the
-    # surface, and a radius there would let a thin part hide nothing behind it
-    radius = np.where(seg.kind[rows] == TYPE_CODE["contour"], self_radius(caster.mesh, exclude), 0.0)
-    return caster.count_occluders(pts, exclude, camera, self_radius=radius, cap=cap)
+    own = seg.verts[rows]
+    # only interpolated contours stand for a smooth surface off the facets; every other line
+    # lies on the mesh as drawn, and its visibility there is exact (see count_occluders)
+    radius = np.where(seg.kind[rows] == TYPE_CODE["contour"], self_radius(caster.mesh, own), 0.0)
+    return caster.count_occluders(pts, own, camera, sheet_radius=radius, sheet_face=seg.face[rows], cap=cap)
 
 
 def hide_coincident(proj: Projected, el: Elementary, qi: np.ndarray, ortho: bool) -> np.ndarray:

@@ -66,11 +66,32 @@ def test_appel_verification_rays_count(bunny):
     assert none.rays <= appel_qi(p, verify_every=4).rays
 
 
+def _qi_disagreement(a, qa, b, qb) -> float:
+    """Chain-parameter length where two segmentations (chain, u0, u1) disagree on visibility,
+    as a fraction of the total."""
+    bad = total = 0.0
+    for ch in np.union1d(a.chain, b.chain):
+        ma, mb = a.chain == ch, b.chain == ch
+        cuts = np.union1d(np.r_[a.u0[ma], a.u1[ma]], np.r_[b.u0[mb], b.u1[mb]])
+        mid = 0.5 * (cuts[1:] + cuts[:-1])
+        ia = np.searchsorted(a.u1[ma], mid)
+        ib = np.searchsorted(b.u1[mb], mid)
+        ok = (ia < ma.sum()) & (ib < mb.sum())
+        w = np.diff(cuts)[ok]
+        total += w.sum()
+        bad += w[(qa[ma][ia[ok]] > 0) != (qb[mb][ib[ok]] > 0)].sum()
+    return bad / total
+
+
 def test_appel_refine_moves_transitions(bunny):
+    """The refined transitions land where the exact pipeline's bisection puts them: the
+    segments agree but for slivers (a transition by a closed chain's start may land on
+    either side of it)."""
     p, ref = bunny
     r = appel_qi(p, refine=True)
-    assert len(r.elementary.chain) == len(ref)
+    assert abs(len(r.elementary.chain) - len(ref)) <= 2
     assert (r.elementary.u0 <= r.elementary.u1 + 1e-12).all()
+    assert _qi_disagreement(p.elementary, ref, r.elementary, r.qi) < 0.01
 
 
 @pytest.mark.parametrize("scene", ["two_spheres", "bunny"])

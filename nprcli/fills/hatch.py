@@ -180,7 +180,8 @@ def hatch_lines(fill, ctx):
     flat = np.flatnonzero(valid.reshape(-1))
     pts = P.reshape(-1, 3)[flat]
     faces = F.reshape(-1)[flat]
-    qi = caster.count_occluders(pts, mesh.faces[faces], cam, self_radius=np.repeat(h, P.shape[1])[flat])
+    qi = caster.count_occluders(pts, mesh.faces[faces], cam, sheet_radius=np.repeat(h, P.shape[1])[flat],
+                                sheet_face=faces)
     vis = np.zeros(valid.shape, bool)
     vis.reshape(-1)[flat] = qi == 0
     xy = np.full(P.shape[:2] + (2,), np.nan)

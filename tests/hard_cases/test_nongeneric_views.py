@@ -101,7 +101,8 @@ def test_side_on_strokes_agree_with_own_rays(torus_mesh, kind):
         if s.closed:
             inner[:] = True
         ex = pipe.surface.faces[s.face[inner]]
-        q = caster.count_occluders(s.xyz[inner], ex, cam, self_radius=self_radius(pipe.surface, ex))
+        q = caster.count_occluders(s.xyz[inner], ex, cam, sheet_radius=self_radius(pipe.surface, ex),
+                                   sheet_face=s.face[inner])
         wrong += [tuple(np.round(p, 3)) for p in s.xyz[inner][q > 0]]
     assert not wrong, f"{len(wrong)} points of visible strokes have QI > 0 by the pipeline's own rays: {wrong[:8]}"
 

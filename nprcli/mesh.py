@@ -388,6 +388,12 @@ class _Assembly:
         return hit
 
 
+def crease_cos_limit(angle_deg: float) -> float:
+    """Cosine below which a dihedral angle counts as at least ``angle_deg``: inclusive, so a
+    12-sided prism's exact 30-degree edges are creases at 30 whatever the rounding."""
+    return float(np.cos(np.radians(angle_deg) - 1e-9))
+
+
 @dataclass
 class Mesh:
     """Triangle mesh, float64.
@@ -566,19 +572,26 @@ class Mesh:
         at, so a smooth dense mesh costs one comparison per edge.
         """
         cos = self.edge_cos_dihedral
-        limit = np.cos(np.radians(angle_deg))
-        cand = np.flatnonzero(cos < limit)
+        cand = np.flatnonzero(cos < crease_cos_limit(angle_deg))
         if contrast <= 0 or not len(cand):
             return cand
+        around = self.calm_angle(cand, angle_deg)
+        return cand[np.arccos(np.clip(cos[cand], -1.0, 1.0)) >= contrast * around]
+
+    def calm_angle(self, edges: np.ndarray, angle_deg: float) -> np.ndarray:
+        """(K,) radians: the sharpest edge below ``angle_deg`` of the faces on either side of
+        each edge. 0 means both faces are flat to their neighbours but across sharp edges (a
+        CAD part's planar faces); a scan's faces always bend a little."""
+        cos = self.edge_cos_dihedral
+        limit = crease_cos_limit(angle_deg)
 
         def calm(faces: np.ndarray) -> np.ndarray:  # sharpest non-candidate edge of each face
             c = cos[self.face_edges[faces]]
-            return np.arccos(np.where(c < limit, 1.0, c)).max(axis=1)
+            return np.arccos(np.clip(np.where(c < limit, 1.0, c), -1.0, 1.0)).max(axis=1)
 
-        ef = self.faces_of_edges(cand)
+        ef = self.faces_of_edges(edges)
         f0, f1 = ef[:, 0], ef[:, 1]
-        around = np.maximum(calm(f0), np.where(f1 >= 0, calm(np.maximum(f1, 0)), 0.0))
-        return cand[np.arccos(cos[cand]) >= contrast * around]
+        return np.maximum(calm(f0), np.where(f1 >= 0, calm(np.maximum(f1, 0)), 0.0))
 
     # --- normals -------------------------------------------------------------------------
     def corner_normals(self, split_edges: np.ndarray | None = None) -> CornerNormals:

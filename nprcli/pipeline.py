@@ -26,7 +26,8 @@ OCCLUDER_TYPES = ("contour", "silhouette", "boundary")  # curves behind which vi
 CREASE_CONTRAST = 2.0      # a crease is this many times sharper than its faces' other edges
 CREASE_MIN_LENGTH = 0.02   # crease chains shorter than this fraction of the diagonal are noise
 CREASE_MIN_EDGES = 4       # ... and so are chains of fewer edges, unless every edge is sharp:
-CREASE_SHARP = 60.0        # a cube's lone 90-degree edge is a crease, a scan's 35-degree kink is not
+CREASE_SHARP = 60.0        # a cube's lone 90-degree edge is a crease, a scan's 35-degree kink is not,
+CREASE_FLAT = 0.5          # nor are those between faces flat to within this many degrees (a prism's sides)
 
 
 @dataclass
@@ -124,18 +125,23 @@ class Pipeline:
         return self.mesh.cache[key]
 
     def _real_creases(self) -> np.ndarray:
-        ids = self.mesh.crease_edges(self.features.crease_angle, CREASE_CONTRAST)
+        mesh, angle_deg = self.mesh, self.features.crease_angle
+        ids = mesh.crease_edges(angle_deg, CREASE_CONTRAST)
         if len(ids) == 0:
             return ids
-        comp = edge_chains(self.mesh.edges[ids])
+        comp = edge_chains(mesh.edges[ids])
         n = comp.max() + 1
-        length = np.bincount(comp, weights=np.linalg.norm(np.diff(self.mesh.vertices[self.mesh.edges[ids]], axis=1)[:, 0], axis=1), minlength=n)
+        length = np.bincount(comp, weights=np.linalg.norm(np.diff(mesh.vertices[mesh.edges[ids]], axis=1)[:, 0], axis=1), minlength=n)
         pieces = np.bincount(comp, minlength=n)
-        angle = np.degrees(np.arccos(self.mesh.edge_cos_dihedral[ids]))
+        angle = np.degrees(np.arccos(np.clip(mesh.edge_cos_dihedral[ids], -1.0, 1.0)))
+        flat = np.degrees(mesh.calm_angle(ids, angle_deg)) <= CREASE_FLAT
+        # per chain: its gentlest edge, and whether every edge has flat faces on both sides
         min_angle = np.full(n, np.inf)
         np.minimum.at(min_angle, comp, angle)
-        good = (length >= CREASE_MIN_LENGTH * self.mesh.diagonal) & ((pieces >= CREASE_MIN_EDGES)
-                                                                      | (min_angle >= CREASE_SHARP))
+        all_flat = np.ones(n, bool)
+        np.logical_and.at(all_flat, comp, flat)
+        good = (length >= CREASE_MIN_LENGTH * mesh.diagonal) & ((pieces >= CREASE_MIN_EDGES)
+                                                                 | (min_angle >= CREASE_SHARP) | all_flat)
         keep = good[comp]
         self.stats.count("crease_edges_dropped_as_noise", len(ids) - int(keep.sum()))
         return ids[keep]

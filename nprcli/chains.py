@@ -122,6 +122,8 @@ def chain_segments(seg: Segments) -> Polylines:
     lengths = np.array([len(c) for c in chain_segs])
     seg_order = np.fromiter((s for c in chain_segs for s in c), np.int64, int(lengths.sum()))
     flip = np.fromiter((f for c in chain_flip for f in c), bool, int(lengths.sum()))
+    closed = np.array(closed, bool)
+    seg_order, flip = _canonical_loop_starts(seg, seg_order, flip, lengths, closed)
     p0 = np.where(flip[:, None], seg.p[seg_order, 1], seg.p[seg_order, 0])
     p1 = np.where(flip[:, None], seg.p[seg_order, 0], seg.p[seg_order, 1])
     n0 = np.where(flip[:, None], seg.normal[seg_order, 1], seg.normal[seg_order, 0])
@@ -131,7 +133,27 @@ def chain_segments(seg: Segments) -> Polylines:
     normals = _interleave_ends(n0, n1[last], lengths)
     offsets = np.concatenate([[0], np.cumsum(lengths + 1)])
     kind = seg.kind[seg_order[last]]
-    return Polylines(points, normals, offsets, seg_order, np.array(closed, bool), kind)
+    return Polylines(points, normals, offsets, seg_order, closed, kind)
+
+
+def _canonical_loop_starts(seg: Segments, seg_order: np.ndarray, flip: np.ndarray, lengths: np.ndarray,
+                           closed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Start every closed chain at its lexicographically smallest point (x, then y, then z), not
+    at whichever segment came first in the file: where a loop starts decides where its
+    non-exact visibility splits fall, so face order would otherwise move lines."""
+    if not closed.any():
+        return seg_order, flip
+    chain = np.repeat(np.arange(len(lengths)), lengths)
+    start = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    pick = np.flatnonzero(closed[chain])
+    p = np.where(flip[pick, None], seg.p[seg_order[pick], 1], seg.p[seg_order[pick], 0])
+    order = pick[np.lexsort((p[:, 2], p[:, 1], p[:, 0], chain[pick]))]
+    first = order[np.concatenate([[True], chain[order][1:] != chain[order][:-1]])]
+    shift = np.zeros(len(lengths), np.int64)
+    shift[chain[first]] = first - start[chain[first]]
+    local = np.arange(len(chain)) - start[chain]
+    src = start[chain] + (local + shift[chain]) % lengths[chain]
+    return seg_order[src], flip[src]
 
 
 def _interleave_ends(starts: np.ndarray, ends: np.ndarray, lengths: np.ndarray) -> np.ndarray:

@@ -208,10 +208,11 @@ def _smooth_edge_mask(mesh: Mesh, corner_normals: np.ndarray, edges: np.ndarray 
 
 def silhouette_edges(mesh: Mesh, camera: Camera, edges: np.ndarray | None = None) -> np.ndarray:
     """Ids of two-face edges between a front-facing and a back-facing face (among ``edges``
-    when given)."""
+    when given). Edges of three or more faces are creases, never silhouettes: which two of
+    their faces would decide depends on face order."""
     ef = mesh.edge_faces if edges is None else mesh.faces_of_edges(edges)
     f0, f1 = ef[:, 0], ef[:, 1]
-    two = f1 >= 0
+    two = (mesh.edge_face_count if edges is None else mesh.edge_face_count[edges]) == 2
     f1 = np.where(two, f1, f0)
     if edges is None:
         front = face_front(mesh, camera)

@@ -303,11 +303,15 @@ def refine_transitions(proj: Projected, seg: Segments, el: Elementary, qi: np.nd
     period = counts[ch].astype(np.float64)
     lo = mid[k].copy()
     hi = np.where(nxt < k, mid[nxt] + period, mid[nxt])   # unwrap across the chain's start
-    q_lo = qi[k]
+    # the side of a point is whether its QI reaches the lower QI + 1: the same test whichever
+    # way the chain runs, so a span holding more than one change gives the same cut either way
+    # (testing "QI equal to the start's" would not, and vertex order would move lines)
+    thr = np.minimum(qi[k], qi[nxt]) + 1
+    lo_side = qi[k] >= thr
     for _ in range(BISECT_STEPS):
         m = 0.5 * (lo + hi)
         q = qi_at(proj, seg, ch, np.mod(m, period), caster, camera, cap)
-        left = q == q_lo
+        left = (q >= thr) == lo_side
         lo = np.where(left, m, lo)
         hi = np.where(left, hi, m)
     cut = 0.5 * (lo + hi)

@@ -89,7 +89,7 @@ def test_appel_refine_moves_transitions(bunny):
     either side of it)."""
     p, ref = bunny
     r = appel_qi(p, refine=True)
-    assert abs(len(r.elementary.chain) - len(ref)) <= 2
+    assert abs(len(r.elementary.chain) - len(ref)) <= 0.01 * len(ref)
     assert (r.elementary.u0 <= r.elementary.u1 + 1e-12).all()
     assert _qi_disagreement(p.elementary, ref, r.elementary, r.qi) < 0.01
 

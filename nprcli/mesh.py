@@ -319,10 +319,12 @@ def winding_flipped(faces: np.ndarray, halves: np.ndarray) -> np.ndarray:
 
 
 def cos_dihedral(normals: np.ndarray, flat: np.ndarray, edge_faces: np.ndarray,
-                 flipped: np.ndarray) -> np.ndarray:
+                 flipped: np.ndarray, counts: np.ndarray) -> np.ndarray:
     """(E,) cosine of the angle between the two face normals (1 = flat); 1 for edges with one
-    face or a zero-area face. normals (F, 3), flat (F,) zero-area, edge_faces (E, 2),
-    flipped (E,) from ``winding_flipped`` (a winding flip looks like a 180-degree fold)."""
+    face or a zero-area face, -1 for edges of three or more faces (sheets meet there: always a
+    feature line, and no pair of its faces is "the" two, so face order cannot change it).
+    normals (F, 3), flat (F,) zero-area, edge_faces (E, 2), flipped (E,) from
+    ``winding_flipped`` (a winding flip looks like a 180-degree fold), counts (E,) faces."""
     f0, f1 = edge_faces[:, 0], edge_faces[:, 1]
     two = f1 >= 0
     g0, g1 = f0[two], f1[two]
@@ -331,6 +333,7 @@ def cos_dihedral(normals: np.ndarray, flat: np.ndarray, edge_faces: np.ndarray,
     c = np.where(flipped[two], -c, c)
     cos = np.ones(len(edge_faces))
     cos[two] = np.where(flat[g0] | flat[g1], 1.0, np.clip(c, -1.0, 1.0))
+    cos[counts > 2] = -1.0
     return cos
 
 
@@ -374,7 +377,8 @@ class _Assembly:
         self.flipped[es] = flipped
         areas = self.areas[fs]
         np.multiply(row_norm(cross), 0.5, out=areas)
-        self.cos[es] = cos_dihedral(unit_normals(cross, self.eps), areas <= self.eps, edge_faces, flipped)
+        self.cos[es] = cos_dihedral(unit_normals(cross, self.eps), areas <= self.eps, edge_faces, flipped,
+                                   counts)
         self.vertex_sums[vs] = np.stack([sum(np.bincount(f[:, k], weights=cross[:, c], minlength=len(v))
                                              for k in range(3)) for c in range(3)], axis=1)
 
@@ -556,7 +560,7 @@ class Mesh:
         edges. Where both faces traverse the edge the same way (a winding flip, which looks
         like a 180-degree fold) the sign is turned around."""
         return cos_dihedral(self.face_normals, self.face_areas <= self.area_epsilon, self.edge_faces,
-                            self._winding_flipped)
+                            self._winding_flipped, self.edge_face_count)
 
     @cached_property
     def _winding_flipped(self) -> np.ndarray:

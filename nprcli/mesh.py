@@ -18,10 +18,15 @@ from .mesh_io import RawObject
 WELD_RELATIVE = 1e-9  # weld grid, relative to the bounding-box diagonal: seams and exact duplicates only
 
 
-def _weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-    """Merge vertices closer than a diagonal-relative grid; returns (vertices, faces, merged)."""
-    lo, hi = vertices.min(0), vertices.max(0)
-    diag = float(np.linalg.norm(hi - lo)) or 1.0
+def _box(vertices: np.ndarray) -> tuple[np.ndarray, float]:
+    """Low corner (3,) and diagonal length (1 when there is no extent) of (V, 3) vertices."""
+    lo = vertices.min(0)
+    return lo, float(np.linalg.norm(vertices.max(0) - lo)) or 1.0
+
+
+def _weld(vertices: np.ndarray, faces: np.ndarray, lo: np.ndarray, diag: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """Merge vertices closer than a diagonal-relative grid; returns (vertices, faces, merged).
+    ``lo`` and ``diag`` are the vertices' ``_box``."""
     q = np.round((vertices - lo) / (diag * WELD_RELATIVE)).astype(np.int64)
     if _all_distinct(q):  # the common case: nothing to merge, ids stay as they are
         return vertices, faces, 0
@@ -76,16 +81,28 @@ def _distinct_faces(f: np.ndarray, n_vertices: int) -> np.ndarray:
     return first
 
 
+def _edge_vectors(vertices: np.ndarray, faces: np.ndarray) -> tuple[list, list]:
+    """Edge vectors p1 - p0 and p2 - p0 of every face, each as three (F,) coordinate columns
+    (gathered column by column from contiguous copies: about twice as fast as (F, 3) rows)."""
+    cols = vertices.T.copy()
+    corners = faces.T.copy()
+    p0 = [c[corners[0]] for c in cols]
+    return [c[corners[1]] - q for c, q in zip(cols, p0)], [c[corners[2]] - q for c, q in zip(cols, p0)]
+
+
+def _cross(e1: list, e2: list) -> np.ndarray:
+    """(F, 3) cross products of edge vectors given as coordinate columns."""
+    out = np.empty((len(e1[0]), 3), e1[0].dtype)
+    out[:, 0] = e1[1] * e2[2] - e1[2] * e2[1]
+    out[:, 1] = e1[2] * e2[0] - e1[0] * e2[2]
+    out[:, 2] = e1[0] * e2[1] - e1[1] * e2[0]
+    return out
+
+
 def face_cross(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(F, 3) edge cross products (p1 - p0) x (p2 - p0): twice the area, along the normal
     (the same bits as np.cross, without its temporaries)."""
-    p0 = vertices[faces[:, 0]]
-    e1, e2 = vertices[faces[:, 1]] - p0, vertices[faces[:, 2]] - p0
-    out = np.empty_like(e1)
-    out[:, 0] = e1[:, 1] * e2[:, 2] - e1[:, 2] * e2[:, 1]
-    out[:, 1] = e1[:, 2] * e2[:, 0] - e1[:, 0] * e2[:, 2]
-    out[:, 2] = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    return out
+    return _cross(*_edge_vectors(vertices, faces))
 
 
 def scatter_add(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
@@ -181,12 +198,176 @@ def orient_faces(vertices: np.ndarray, faces: np.ndarray, table=None) -> tuple[n
     return out, int(flip.sum())
 
 
+# A face is degenerate when its height over its longest edge is below SLIVER_RATIO of that edge
+# (2 * area < SLIVER_RATIO * longest**2: needles and collinear slivers, whatever the scale), or
+# when its longest edge is below POINT_RELATIVE of the object's diagonal (a point: ten weld grid
+# cells; coincident vertices straddling a cell boundary escape the weld). The thinnest face of
+# the shared test models has a ratio of 9.4e-4 (nefertiti; most are above 1e-2); collinear
+# slivers come out near 1e-14 in float64 and up to ~1e-5 when stored in float32. SLIVER_RATIO is
+# also the tolerance for "at an end of the longest edge": a needle's short edge is collapsed, a
+# vertex farther inside is a T-junction.
+SLIVER_RATIO = 1e-4
+POINT_RELATIVE = 1e-8
+REPAIR_PASSES = 8  # collapse, split, look again: a split can leave a needle for the next pass
+
+
+def _shape(vertices: np.ndarray, faces: np.ndarray, point: float) -> tuple[np.ndarray, np.ndarray]:
+    """Cross products (F, 3) (the same bits as ``face_cross``) and (F,) True for degenerate
+    faces (see SLIVER_RATIO); ``point`` is the edge length below which a face is a point."""
+    e1, e2 = _edge_vectors(vertices, faces)
+    cross = _cross(e1, e2)
+    l1 = e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]
+    l2 = e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]
+    l3 = l1 + l2 - 2.0 * (e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2])  # |p2 - p1|**2
+    longest = np.maximum(np.maximum(l1, l2), l3)
+    twice_area2 = cross[:, 0] * cross[:, 0] + cross[:, 1] * cross[:, 1] + cross[:, 2] * cross[:, 2]
+    return cross, (twice_area2 < (SLIVER_RATIO * longest) ** 2) | (longest < point * point)
+
+
+def _edge_lengths2(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(F, 3) squared length of face edge k (corner k -> corner k + 1)."""
+    p = vertices[faces]
+    d = p[:, [1, 2, 0]] - p
+    return np.einsum("ijk,ijk->ij", d, d)
+
+
+def _collapse_pairs(vertices: np.ndarray, faces: np.ndarray, point: float) -> np.ndarray:
+    """(K, 2) vertex pairs to merge so that degenerate faces (S, 3) collapse: every corner of a
+    point-like face, and a needle's short edge (the corner opposite the longest edge within
+    SLIVER_RATIO of that edge's length from one of its ends)."""
+    l2 = _edge_lengths2(vertices, faces)
+    rows = np.arange(len(faces))
+    k = l2.argmax(axis=1)                      # longest edge: corner k -> k + 1
+    longest = l2[rows, k]
+    near_end = np.where(l2[rows, (k + 1) % 3] < l2[rows, (k + 2) % 3], (k + 1) % 3, k)
+    short = np.minimum(l2[rows, (k + 1) % 3], l2[rows, (k + 2) % 3])
+    tiny = longest < point * point
+    needle = ~tiny & (short < SLIVER_RATIO ** 2 * longest)
+    apex = faces[rows, (k + 2) % 3]
+    return np.concatenate([faces[tiny][:, [0, 1]], faces[tiny][:, [0, 2]],
+                           np.stack([apex[needle], faces[needle, near_end[needle]]], axis=1)])
+
+
+def _merge_groups(pairs: np.ndarray, n_vertices: int) -> tuple[np.ndarray, int]:
+    """(V,) vertex map sending every vertex joined by (K, 2) pairs to the smallest id of its
+    group (that vertex keeps its position), and the number of vertices merged away."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    ids, local = np.unique(pairs, return_inverse=True)
+    local = local.reshape(-1, 2)
+    graph = coo_matrix((np.ones(len(local)), (local[:, 0], local[:, 1])), shape=(len(ids), len(ids)))
+    n_groups, group = connected_components(graph, directed=False)
+    smallest = np.full(n_groups, n_vertices, np.int64)
+    np.minimum.at(smallest, group, ids)
+    label = np.arange(n_vertices)
+    label[ids] = smallest[group]
+    return label, len(ids) - n_groups
+
+
+def _sliver_ends(vertices: np.ndarray, slivers: np.ndarray) -> np.ndarray:
+    """(S, 3) rows (a, m, b) of degenerate faces: (a, b) the longest edge, m the corner between."""
+    k = _edge_lengths2(vertices, slivers).argmax(axis=1)
+    rows = np.arange(len(slivers))
+    return np.stack([slivers[rows, k], slivers[rows, (k + 2) % 3], slivers[rows, (k + 1) % 3]], axis=1)
+
+
+def _edge_use(faces: np.ndarray, pairs: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndarray]:
+    """For (Q, 2) vertex pairs: (Q,) how many faces have each as an edge, and (Q,) the
+    half-edge 3 * face + k (corner k -> k + 1) of the first of them, -1 where none. Only the
+    faces at the pairs' vertices are sorted."""
+    at = np.zeros(n_vertices, bool)
+    at[pairs.reshape(-1)] = True
+    near = np.flatnonzero(at[faces].any(axis=1))
+    if not len(near):
+        return np.zeros(len(pairs), np.int64), np.full(len(pairs), -1)
+    start, end = faces[near].reshape(-1), faces[near][:, [1, 2, 0]].reshape(-1)
+    n = n_vertices + 1
+    key = np.minimum(start, end) * n + np.maximum(start, end)
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
+    want = pairs.min(axis=1) * n + pairs.max(axis=1)
+    lo, hi = np.searchsorted(sorted_key, want, "left"), np.searchsorted(sorted_key, want, "right")
+    h = order[np.minimum(lo, len(order) - 1)]
+    return hi - lo, np.where(hi > lo, 3 * near[h // 3] + h % 3, -1)
+
+
+def _split_t_junctions(faces: np.ndarray, slivers: np.ndarray, n_vertices: int) -> tuple[np.ndarray, int]:
+    """Faces with the T-junctions that removed slivers (S, 3) rows (a, m, b) had filled closed.
+    Where edge ab has one face while am or mb is open too, the sliver was all that joined them:
+    that face (x, y, z), x -> y along ab, becomes (x, m, z) and (m, y, z) (same winding). Where
+    am and mb have no faces (a sliver on a new vertex) or ab has two, nothing is split. Repeated
+    while some split happens (a chain of slivers along one edge needs one round per vertex).
+    Returns (faces, number of faces split)."""
+    splits = 0
+    while len(slivers) and len(faces):
+        a, m, b = slivers.T
+        ends = np.concatenate([np.stack(p, axis=1) for p in ((a, b), (a, m), (m, b))])
+        count, half = _edge_use(faces, ends, n_vertices)
+        count, half = count.reshape(3, -1), half[: len(slivers)]
+        face, corner = half // 3, half % 3
+        go = np.flatnonzero((count[0] == 1) & ((count[1] == 1) | (count[2] == 1))
+                            & (faces[face, (corner + 2) % 3] != m))
+        go = go[np.unique(face[go], return_index=True)[1]]  # one split per face and round
+        if not len(go):
+            break
+        g, j, mid = face[go], corner[go], m[go]
+        x, y, z = faces[g, j], faces[g, (j + 1) % 3], faces[g, (j + 2) % 3]
+        faces = np.concatenate([faces, np.stack([mid, y, z], axis=1)])
+        faces[g] = np.stack([x, mid, z], axis=1)
+        splits += len(g)
+        slivers = np.delete(slivers, go, axis=0)
+    return faces, splits
+
+
+class _Slivers(NamedTuple):
+    """Result of ``_remove_slivers``: faces (F, 3), their cross products (F, 3), and the counts
+    of degenerate faces removed, vertices merged and faces split."""
+
+    faces: np.ndarray
+    cross: np.ndarray
+    dropped: int
+    merged: int
+    split: int
+
+
+def _remove_slivers(vertices: np.ndarray, faces: np.ndarray, diagonal: float) -> _Slivers:
+    """Faces (F, 3) without degenerate ones (see SLIVER_RATIO), their neighbours kept joined:
+    needles and point-like faces collapse (their short edges' vertices merge, every face on such
+    an edge goes), collinear slivers go and the faces they glued at a T-junction are split at
+    its vertex. Clean meshes pay one pass over the faces (the cross products are kept)."""
+    point = POINT_RELATIVE * diagonal
+    n_in, merged, split = len(faces), 0, 0
+    for _ in range(REPAIR_PASSES):
+        cross, bad = _shape(vertices, faces, point)
+        if not bad.any():
+            return _Slivers(faces, cross, n_in + split - len(faces), merged, split)
+        pairs = _collapse_pairs(vertices, faces[bad], point)
+        if len(pairs):
+            label, n = _merge_groups(pairs, len(vertices))
+            merged += n
+            faces = label[faces]
+            faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])]
+        else:
+            slivers = _sliver_ends(vertices, faces[bad])
+            faces, n = _split_t_junctions(faces[~bad], slivers, len(vertices))
+            split += n
+            if not n:  # nothing new to look at
+                return _Slivers(faces, cross[~bad], n_in + split - len(faces), merged, split)
+    cross, bad = _shape(vertices, faces, point)  # out of passes: what is left goes as it is
+    faces, cross = faces[~bad], cross[~bad]
+    return _Slivers(faces, cross, n_in + split - len(faces), merged, split)
+
+
 @dataclass
 class CleanReport:
     """What cleaning changed, for ``npr info`` and ``--stats``."""
 
     welded: int = 0
     degenerate_dropped: int = 0
+    near_degenerate_dropped: int = 0     # needles, collinear slivers, point-like faces
+    sliver_vertices_merged: int = 0      # to collapse needles' short edges and point-like faces
+    t_junctions_split: int = 0           # faces split at a removed sliver's middle vertex
     duplicate_faces_dropped: int = 0
     unreferenced_dropped: int = 0
     zero_area: int = 0
@@ -235,8 +416,9 @@ def _edge_table(f: np.ndarray, n_vertices: int):
 
 class _Cleaned(NamedTuple):
     """One cleaned object: vertices (V, 3), faces (F, 3), its report, edge table (see
-    ``_edge_table``, local ids), face cross products (F, 3), and the faces right after welding
-    (for recognising repeated copies; None once not needed)."""
+    ``_edge_table``, local ids), face cross products (F, 3), the faces right after welding
+    (for recognising repeated copies; None once not needed) and which of the welded vertices
+    are kept ((V_welded,) bool; None: all)."""
 
     vertices: np.ndarray
     faces: np.ndarray
@@ -244,13 +426,16 @@ class _Cleaned(NamedTuple):
     table: tuple
     cross: np.ndarray
     welded: np.ndarray | None
+    kept: np.ndarray | None = None
 
 
 def _clean_object(o: RawObject, like: _Cleaned | None = None) -> _Cleaned:
-    """Drop unreferenced vertices, weld seams, drop degenerate and duplicate faces and orient
-    the winding. ``like`` is the cleaned result of an object with the same raw faces (a repeated
-    part: instances, arrays of copies): when welding groups this object's vertices the same
-    way, everything after welding depends on the faces alone and is taken over."""
+    """Drop unreferenced vertices, weld seams, drop degenerate and duplicate faces, remove
+    near-degenerate ones (``_remove_slivers``) and orient the winding. ``like`` is the cleaned
+    result of an object with the same raw faces (a repeated part: instances, arrays of copies):
+    when welding groups this object's vertices the same way, everything after welding depends
+    on the faces alone and is taken over (if none of its faces is degenerate here: a copy
+    scaled unevenly can have slivers the original has not)."""
     r = CleanReport()
     f = o.faces
     used = np.flatnonzero(np.bincount(f.reshape(-1), minlength=len(o.vertices)))
@@ -261,24 +446,53 @@ def _clean_object(o: RawObject, like: _Cleaned | None = None) -> _Cleaned:
         v, f = o.vertices[used], remap[f]
     else:
         v, f = o.vertices, f.astype(np.int64, copy=False)
-    v, f, r.welded = _weld(v, f)
+    lo, diagonal = _box(v)
+    v, f, r.welded = _weld(v, f, lo, diagonal)
     if like is not None and like.welded is not None and not like.report.faces_reoriented \
-            and len(v) == len(like.vertices) and np.array_equal(f, like.welded):
-        return _Cleaned(v, like.faces, replace(like.report), like.table, face_cross(v, like.faces), None)
-    welded = f
+            and len(v) == (len(like.vertices) if like.kept is None else len(like.kept)) \
+            and np.array_equal(f, like.welded):
+        kept_v = v if like.kept is None else v[like.kept]
+        cross, bad = _shape(kept_v, like.faces, POINT_RELATIVE * diagonal)
+        if not bad.any():
+            return _Cleaned(kept_v, like.faces, replace(like.report), like.table, cross, None)
+    welded, welded_count = f, len(v)
     ok = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])
     r.degenerate_dropped = int((~ok).sum())
-    f = f[ok]
-    if len(f):
+    f = _distinct(f[ok], len(v), r)
+    s = _remove_slivers(v, f, diagonal)
+    f, cross = s.faces, s.cross
+    r.near_degenerate_dropped, r.sliver_vertices_merged, r.t_junctions_split = s.dropped, s.merged, s.split
+    if s.merged:  # merging can make faces that were apart the same
         first = _distinct_faces(f, len(v))
-        r.duplicate_faces_dropped = len(f) - len(first)
-        if r.duplicate_faces_dropped:
-            f = f[first]
+        r.duplicate_faces_dropped += len(f) - len(first)
+        f, cross = f[first], cross[first]
+    kept = None
+    if r.degenerate_dropped or s.dropped:
+        v, f, kept = _drop_unused(v, f)
+        r.unreferenced_dropped += welded_count - len(v) - s.merged  # left without faces
     table = _edge_table(f, len(v))        # shared by orientation and every later edge stage
     f, r.faces_reoriented = orient_faces(v, f, table)
     if r.faces_reoriented:
         table = _edge_table(f, len(v))
-    return _Cleaned(v, f, r, table, face_cross(v, f), welded)
+        cross = face_cross(v, f)
+    return _Cleaned(v, f, r, table, cross, welded, kept)
+
+
+def _distinct(f: np.ndarray, n_vertices: int, r: CleanReport) -> np.ndarray:
+    """Faces (F, 3) without repeats of the same three vertices (counted in ``r``)."""
+    if not len(f):
+        return f
+    first = _distinct_faces(f, n_vertices)
+    r.duplicate_faces_dropped += len(f) - len(first)
+    return f[first] if len(first) < len(f) else f
+
+
+def _drop_unused(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Vertices (V', 3) some face uses, faces renumbered, and (V,) which were kept (None: all)."""
+    used = np.bincount(f.reshape(-1), minlength=len(v)) > 0
+    if used.all():
+        return v, f, None
+    return v[used], (np.cumsum(used) - 1)[f], used
 
 
 def _repeats(objects: list[RawObject]) -> list[int]:
@@ -434,7 +648,8 @@ class Mesh:
                 cleaned[i] = c
             report = CleanReport()
             for part in (c.report for c in cleaned):
-                for name in ("welded", "degenerate_dropped", "duplicate_faces_dropped", "unreferenced_dropped",
+                for name in ("welded", "degenerate_dropped", "near_degenerate_dropped", "sliver_vertices_merged",
+                             "t_junctions_split", "duplicate_faces_dropped", "unreferenced_dropped",
                              "faces_reoriented"):
                     setattr(report, name, getattr(report, name) + getattr(part, name))
             boxes = np.array([[c.vertices.min(0), c.vertices.max(0)] if len(c.vertices) else
@@ -454,8 +669,7 @@ class Mesh:
         owner = np.repeat(np.arange(len(cleaned), dtype=np.int32), np.diff(joined.f_off))
         mesh = cls(vertices, joined.faces, owner, [o.name for o in objects], report)
         d = mesh.__dict__  # the cached properties, already computed
-        if len(vertices):
-            d["bounds"] = np.stack([lo, hi])
+        d["bounds"] = np.stack([lo, hi])  # zeros when no face is left
         d["face_areas"], d["_edge_table"] = joined.areas, (joined.edges, joined.face_edges, joined.counts, joined.halves)
         d["_winding_flipped"], d["edge_cos_dihedral"] = joined.flipped, joined.cos
         mesh.cache["vertex_normal_sums"] = joined.vertex_sums

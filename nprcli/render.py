@@ -159,8 +159,9 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
             mesh = Mesh.from_objects(load_objects(req.model))
     if len(mesh.faces) == 0:
         r = mesh.report
-        raise NprError(f"{req.model}: no usable faces ({r.degenerate_dropped} degenerate and "
-                       f"{r.duplicate_faces_dropped} duplicate faces dropped)")
+        raise NprError(f"{req.model}: no usable faces ({r.degenerate_dropped} degenerate, "
+                       f"{r.near_degenerate_dropped} near-degenerate and {r.duplicate_faces_dropped} "
+                       f"duplicate faces dropped)")
     stats.count("faces", len(mesh.faces))
     stats.count("vertices", len(mesh.vertices))
     width, height = req.size or style.page.size or (1024, 1024)

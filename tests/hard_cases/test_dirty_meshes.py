@@ -22,8 +22,9 @@ def _dirty_obj(path):
     three vertex records: 960 - 162 = 798 welds), plus
       3 duplicate faces (exact copy, rotated corners, reversed winding),
       2 faces with a repeated index, 1 face whose two corners weld to one vertex (3 degenerate),
-      a zero-area needle (2,0,0)-(3,0,0)-(4,0,0) and a sliver (2,0,0)-(3,0,0)-(4,1e-6,0)
-      sharing its long edge (4 boundary edges, area 5e-7: not zero)."""
+      a zero-area needle (2,0,0)-(3,0,0)-(4,0,0) (near-degenerate: removed, (4,0,0) left unused)
+      and a thin sliver (2,0,0)-(3,0,0)-(4,1e-3,0) that shared an edge with it (3 boundary edges;
+      height 2.5e-4 of its longest edge: above the near-degenerate ratio, kept)."""
     v, f = icosphere(2)
     soup = v[f].reshape(-1, 3)
     fs = np.arange(len(soup)).reshape(-1, 3)
@@ -34,14 +35,14 @@ def _dirty_obj(path):
     twin = next(i for i in range(len(soup)) if i != fs[5][0] and np.array_equal(soup[i], soup[fs[5][0]]))
     faces += [[fs[5][0], twin, fs[5][1]]]
     faces += [[base, base + 1, base + 2], [base, base + 1, base + 3]]
-    allv = np.vstack([soup, [[2, 0, 0], [3, 0, 0], [4, 0, 0], [4, 1e-6, 0]]])
+    allv = np.vstack([soup, [[2, 0, 0], [3, 0, 0], [4, 0, 0], [4, 1e-3, 0]]])
     return write_obj(path, [("dirty", allv, np.array(faces))])
 
 
 EXPECTED_INFO = {
-    "faces": 322, "vertices": 166, "components": 2, "boundary_edges": 4, "nonmanifold_edges": 0,
+    "faces": 321, "vertices": 165, "components": 2, "boundary_edges": 3, "nonmanifold_edges": 0,
     "seams_welded": 798, "degenerate_faces_dropped": 3, "duplicate_faces_dropped": 3,
-    "unreferenced_vertices_dropped": 0, "zero_area_faces": 1,
+    "near_degenerate_faces_dropped": 1, "unreferenced_vertices_dropped": 1, "zero_area_faces": 0,
 }
 
 
@@ -55,13 +56,13 @@ def test_info_counts(dirty):
     doc = json.loads(proc.stdout)
     got = {k: doc[k] for k in EXPECTED_INFO}
     assert got == EXPECTED_INFO
-    assert doc["objects"] == [{"name": "dirty", "faces": 322}]
+    assert doc["objects"] == [{"name": "dirty", "faces": 321}]
 
 
 def test_render_cli_no_nan(dirty, tmp_path):
-    """Expected: one closed contour (the sphere) and the needle+sliver pair's boundary outline,
-    every coordinate finite. The outline folds back onto itself in the image (the sliver is 1e-6
-    high, 1e-4 px: below the coincidence tolerance, so parts may be drawn more than once)."""
+    """Expected: one closed contour (the sphere) and the sliver's boundary outline, every
+    coordinate finite. The outline folds back onto itself in the image (the sliver is 1e-3 high,
+    under 0.1 px: below the coincidence tolerance, so parts may be drawn more than once)."""
     out = tmp_path / "d.json"
     run_npr("render", dirty, "-o", out, "--view", "30,20", "--size", "400x300", "--hidden", check=True)
     doc = json.loads(out.read_text())
@@ -72,7 +73,7 @@ def test_render_cli_no_nan(dirty, tmp_path):
     assert kinds.count(("contour", True)) == 1, kinds
     boundary = [s for s in doc["strokes"] if s["type"] == "boundary"]
     assert boundary and all(s["qi"] in (0, 1) for s in boundary), kinds
-    # the outline spans the needle's image from x=2 to x=4 (no point strays off it)
+    # the outline spans the sliver's image from x=2 to x=4 (no point strays off it)
     pts = np.concatenate([np.asarray(s["points"]) for s in boundary])
     assert np.ptp(pts[:, 1]) < 0.25 * np.ptp(pts[:, 0]) + 50
 
@@ -94,12 +95,13 @@ def test_in_process_sphere_contour_unaffected(dirty):
     assert d.min(axis=1).max() < 1e-9 and d.min(axis=0).max() < 1e-9
 
 
-@pytest.mark.parametrize("thin", [0.0, 1e-14, 1e-9, 1e-5])
+@pytest.mark.parametrize("thin", [0.0, 1e-14, 1e-9, 1e-5, 1e-3])
 def test_sliver_strip_on_a_plane(thin):
     """A unit square made of two triangles plus a sliver triangle glued to one edge, bent out of
     plane by ``thin`` (0: exactly zero area). Seen face-on: no NaN, and the square's outline is
     drawn exactly once: visible boundary ink == 400 px (three square edges plus the sliver's two
-    edges along the fourth)."""
+    edges along the fourth; up to 1e-5 the sliver is near-degenerate and removed, and the fourth
+    edge is the square's own)."""
     v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, -thin, thin]], float)
     f = np.array([[0, 1, 2], [0, 2, 3], [1, 0, 4]])
     from nprcli.mesh_io import RawObject

@@ -48,6 +48,12 @@ class Camera:
         """Pixels per world unit at unit depth (perspective) or everywhere (orthographic)."""
         return self.height / self.ortho_height if self.ortho else self.focal
 
+    def pixel_size(self, p: np.ndarray) -> np.ndarray:
+        """(N,) world size of one pixel at points p (N, 3)."""
+        if self.ortho:
+            return np.full(len(p), 1.0 / self.pixel_scale)
+        return np.maximum((p - self.eye) @ self.forward, 0.0) / self.pixel_scale
+
     def to_camera(self, p: np.ndarray) -> np.ndarray:
         """(..., 3) world -> (..., 3) camera frame: x right, y up, z depth along the view."""
         return (p - self.eye) @ self.rotation.T

@@ -84,6 +84,8 @@ def chain_segments(seg: Segments) -> Polylines:
     same_seg = (a // 2) == (b // 2)
     a, b = a[~same_seg], b[~same_seg]
     partner[a], partner[b] = b, a
+    ja, jb = _junction_pairs(seg, order, gid, counts, new_group)
+    partner[ja], partner[jb] = jb, ja
 
     visited = np.zeros(n, bool)
     chain_segs: list[list[int]] = []
@@ -134,6 +136,37 @@ def chain_segments(seg: Segments) -> Polylines:
     offsets = np.concatenate([[0], np.cumsum(lengths + 1)])
     kind = seg.kind[seg_order[last]]
     return Polylines(points, normals, offsets, seg_order, closed, kind)
+
+
+JOIN_TURN_DEG = 60.0  # at a junction, two ends whose line turns less than this run on as one chain
+
+
+def _junction_pairs(seg: Segments, order: np.ndarray, gid: np.ndarray, counts: np.ndarray,
+                    new_group: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Ends meeting at junctions (keys with three or more ends: a rim where spokes meet it, a
+    T) paired where the line goes straight on: greedily, the straightest pair first, while it
+    turns less than JOIN_TURN_DEG. Pairing decides only which ends continue each other, by
+    geometry, so the chains do not depend on segment order. Returns end ids (J,), (J,)."""
+    starts = np.flatnonzero(new_group & (counts[gid] > 2))
+    if len(starts) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    limit = -np.cos(np.radians(JOIN_TURN_DEG))
+    out_a, out_b = [], []
+    for st in starts.tolist():
+        ends = order[st:st + counts[gid[st]]]
+        s, e = ends // 2, ends % 2
+        away = seg.p[s, 1 - e] - seg.p[s, e]                      # (k, 3) leaving the junction
+        away /= np.maximum(np.linalg.norm(away, axis=1, keepdims=True), 1e-300)
+        dots = away @ away.T
+        i, j = np.triu_indices(len(ends), 1)
+        ok = (dots[i, j] < limit) & (s[i] != s[j])
+        i, j, dd = i[ok], j[ok], dots[i[ok], j[ok]]
+        taken = np.zeros(len(ends), bool)
+        for k in np.lexsort((np.maximum(ends[i], ends[j]), np.minimum(ends[i], ends[j]), dd)).tolist():
+            if not (taken[i[k]] or taken[j[k]]):
+                taken[i[k]] = taken[j[k]] = True
+                out_a.append(ends[i[k]]); out_b.append(ends[j[k]])
+    return np.array(out_a, np.int64), np.array(out_b, np.int64)
 
 
 def _canonical_loop_starts(seg: Segments, seg_order: np.ndarray, flip: np.ndarray, lengths: np.ndarray,

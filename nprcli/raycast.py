@@ -14,7 +14,8 @@ from .camera import Camera
 from .embree_upload import RTC_BUILD_QUALITY_LOW, RTC_BUILD_QUALITY_MEDIUM, upload_triangles
 from .mesh import Mesh
 
-SELF_EPS = 2e-5      # t_far shrink and re-cast step, in units of the scene diagonal
+SELF_EPS = 2e-5      # re-cast step past a counted surface, in units of the scene diagonal
+TOUCH_PX = 0.5       # surfaces this close in front of a point (in pixels at its depth) touch it
 MAX_LAYERS = 64      # at most this many surfaces counted along one ray
 THREAD_MIN_RAYS = 20000  # batches this large are split over two threads
 LOW_QUALITY_FACES = 1_000_000  # from here the BVH build outweighs its small traversal gain
@@ -123,7 +124,10 @@ class RayCaster:
         back_off = 2.0 * self.mesh.diagonal
         org, d, dist = camera.ray_origins(points, back_off)
         org = self.to_local(org)
-        remaining = dist * self.scale - eps       # stop just short of the point itself
+        # stop short of the point: a surface less than TOUCH_PX in front of it touches the line
+        # (a rim modelled on a tyre, a face rising from the line's own vertex): no drawing can
+        # show it in front, and float32 rounding would decide it
+        remaining = dist * self.scale - np.maximum(eps, self.scale * camera.pixel_size(points) * TOUCH_PX)
         sheet = sheet_radius is not None and bool(np.any(sheet_radius > 0))
         if sheet:
             radius = sheet_radius * self.scale

@@ -36,14 +36,13 @@ def build_strokes(proj: Projected, seg: Segments, el: Elementary, qi: np.ndarray
     strokes: list[Stroke] = []
     if len(el.chain) == 0:
         return strokes
+    qi = absorb_specks(proj, el, qi)
     new_run = np.concatenate([[True], (el.chain[1:] != el.chain[:-1]) | (qi[1:] != qi[:-1])])
-    run_id = np.cumsum(new_run) - 1
     starts = np.flatnonzero(new_run)
     ends = np.concatenate([starts[1:], [len(el.chain)]]) - 1
     pl = proj.lines
     counts = np.diff(pl.offsets) - 1
     runs = [(int(el.chain[s]), float(el.u0[s]), float(el.u1[e]), int(qi[s])) for s, e in zip(starts, ends)]
-    del run_id
     # closed chains: join the last run with the first when their QI agree
     by_chain: dict[int, list[int]] = {}
     for k, r in enumerate(runs):
@@ -67,6 +66,62 @@ def build_strokes(proj: Projected, seg: Segments, el: Elementary, qi: np.ndarray
                 continue
             strokes.append(_make(proj, seg, c, [(u0, u1)], q, False, ortho, face_object))
     return strokes
+
+
+SPECK_PX = 1.0  # runs of equal QI shorter than this in the image take their neighbours' QI
+
+
+def image_lengths(proj: Projected, el: Elementary) -> np.ndarray:
+    """(E,) image-space length in pixels of every elementary segment (along its chain)."""
+    pl = proj.lines
+    start, _, _ = proj.piece_arrays()
+    plen = np.hypot(*(proj.xy[start + 1] - proj.xy[start]).T)
+    po = pl.piece_offsets()
+    cum = np.concatenate([[0.0], np.cumsum(plen)])
+    counts = np.diff(pl.offsets) - 1
+
+    def arc(u):
+        loc = np.clip(np.floor(u).astype(np.int64), 0, np.maximum(counts[el.chain] - 1, 0))
+        piece = po[el.chain] + loc
+        return cum[piece] + (u - loc) * plen[np.minimum(piece, len(plen) - 1)]
+
+    return np.maximum(arc(el.u1) - arc(el.u0), 0.0)
+
+
+def absorb_specks(proj: Projected, el: Elementary, qi: np.ndarray) -> np.ndarray:
+    """(E,) QI where every run of equal QI shorter than SPECK_PX takes its neighbours' QI when
+    they agree (a sub-pixel glimpse between hidden parts, or a sub-pixel gap in a visible line,
+    which no pen can draw and which would split a stroke in two), and the QI of its one
+    neighbour at a chain end (a stub past a corner). Closed chains wrap around."""
+    n = len(qi)
+    if n < 2:
+        return qi
+    new_run = np.concatenate([[True], (el.chain[1:] != el.chain[:-1]) | (qi[1:] != qi[:-1])])
+    run = np.cumsum(new_run) - 1
+    r_start = np.flatnonzero(new_run)
+    r_chain, r_qi = el.chain[r_start], qi[r_start]
+    r_len = np.bincount(run, weights=image_lengths(proj, el))
+    nr = len(r_start)
+    first = np.concatenate([[True], r_chain[1:] != r_chain[:-1]])
+    last = np.concatenate([r_chain[1:] != r_chain[:-1], [True]])
+    closed = proj.lines.closed[r_chain]
+    idx = np.arange(nr)
+    # neighbours within the chain (closed chains wrap): -1 where there is none
+    chain_first = np.maximum.accumulate(np.where(first, idx, 0))
+    chain_last = np.flatnonzero(last)[np.cumsum(first) - 1]
+    prev = np.where(first, np.where(closed, chain_last, -1), idx - 1)
+    nxt = np.where(last, np.where(closed, chain_first, -1), idx + 1)
+    prev = np.where(prev == idx, -1, prev)
+    nxt = np.where(nxt == idx, -1, nxt)
+    q_prev = np.where(prev >= 0, r_qi[np.maximum(prev, 0)], -1)
+    q_next = np.where(nxt >= 0, r_qi[np.maximum(nxt, 0)], -1)
+    small = r_len < SPECK_PX
+    both = small & (prev >= 0) & (nxt >= 0) & (q_prev == q_next)
+    one = small & ((prev < 0) ^ (nxt < 0))
+    out_qi = r_qi.copy()
+    out_qi[both] = q_prev[both]
+    out_qi[one] = np.maximum(q_prev, q_next)[one]
+    return out_qi[run].astype(qi.dtype)
 
 
 def _make(proj: Projected, seg: Segments, chain: int, spans, qi: int, closed: bool, ortho: bool,

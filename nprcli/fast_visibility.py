@@ -30,7 +30,7 @@ import numpy as np
 
 from .features import TYPE_CODE
 from .visibility import (_qi_on_pieces, hide_coincident, piece_start_points, point_on_piece,
-                         refine_transitions, self_radius)
+                         refine_transitions, self_radius, sheet_faces)
 
 OCCLUDER_CODES = (TYPE_CODE["contour"], TYPE_CODE["silhouette"], TYPE_CODE["boundary"])
 ZBUFFER_TOL = 2e-3        # depth tolerance, fraction of the scene diagonal
@@ -143,7 +143,8 @@ def crossing_events(pipe, tol: float | None = None):
     # the ray ignores the point's own sheet within self_radius (a grazing contour): an occluder
     # that close, on the same object, may or may not count
     rp = seg.verts[pl.piece_seg[p]]
-    radius = np.where(seg.kind[pl.piece_seg[p]] == TYPE_CODE["contour"], self_radius(pipe.surface, rp), 0.0)
+    radius = np.where(sheet_faces(pipe.surface, seg, pl.piece_seg[p], xp, cam) >= 0,
+                      self_radius(pipe.surface, rp), 0.0)
     fo = pipe.surface.face_object
     same_obj = fo[seg.face[pl.piece_seg[p]]] == fo[seg.face[pl.piece_seg[o]]]
     uncertain |= in_front & same_obj & (np.linalg.norm(xp - xo, axis=1) < SELF_MARGIN * radius)

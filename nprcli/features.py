@@ -28,7 +28,8 @@ class Segments:
     verts: (S, K) int64 mesh vertices whose incident faces a visibility ray ignores (-1 = none;
     K = 3 for contours and edges, 6 for intersections, which lie on two faces);
     keys: (S, 2) int64 endpoint ids: segments sharing a key are joined when chaining;
-    front: (S,) bool, the carrying face faces the viewer (cusp detection on contours).
+    front: (S,) bool, the carrying face faces the viewer (cusp detection on contours);
+    face2: (S,) int64 the other face a mesh edge or an intersection lies on (-1 = none).
     """
 
     p: np.ndarray
@@ -38,6 +39,7 @@ class Segments:
     verts: np.ndarray
     keys: np.ndarray
     front: np.ndarray
+    face2: np.ndarray
 
     def __len__(self) -> int:
         return len(self.kind)
@@ -46,11 +48,11 @@ class Segments:
     def empty() -> "Segments":
         return Segments(np.zeros((0, 2, 3)), np.zeros((0, 2, 3)), np.zeros(0, np.int8),
                         np.zeros(0, np.int64), np.zeros((0, 3), np.int64), np.zeros((0, 2), np.int64),
-                        np.zeros(0, bool))
+                        np.zeros(0, bool), np.zeros(0, np.int64))
 
     def take(self, idx) -> "Segments":
         return Segments(self.p[idx], self.normal[idx], self.kind[idx], self.face[idx],
-                        self.verts[idx], self.keys[idx], self.front[idx])
+                        self.verts[idx], self.keys[idx], self.front[idx], self.face2[idx])
 
     @staticmethod
     def concat(parts: list["Segments"]) -> "Segments":
@@ -62,7 +64,7 @@ class Segments:
                                 for s in parts])
         out = [np.concatenate([getattr(s, f) for s in parts]) for f in ("p", "normal", "kind", "face")]
         return Segments(*out, verts, np.concatenate([s.keys for s in parts]),
-                        np.concatenate([s.front for s in parts]))
+                        np.concatenate([s.front for s in parts]), np.concatenate([s.face2 for s in parts]))
 
 
 def _dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -175,7 +177,7 @@ def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> 
     view = camera.view_vectors(x.mean(axis=1))  # the contour faces' centres
     front = _dot3(mesh.normals_of(faces), view) > 0
     return Segments(p, normal, np.full(len(faces), TYPE_CODE["contour"], np.int8), faces,
-                    f[faces], np.stack(keys, axis=1), front)
+                    f[faces], np.stack(keys, axis=1), front, np.full(len(faces), -1, np.int64))
 
 
 def _smooth_edge_mask(mesh: Mesh, corner_normals: np.ndarray, edges: np.ndarray | None = None) -> np.ndarray:
@@ -241,4 +243,4 @@ def edge_segments(mesh: Mesh, edges: np.ndarray, kind: str, camera: Camera) -> S
     keys = e + (code + 1) * (1 << 40)  # disjoint from contour keys and other types
     front = face_front(mesh, camera, f0) > 0
     return Segments(p, np.stack([n, n], axis=1), np.full(len(e), code, np.int8), f0, verts, keys,
-                    front)
+                    front, f1)

@@ -406,5 +406,5 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
     verts = np.concatenate([faces[fa], faces[fb]], axis=1)
     code = TYPE_CODE["intersection"]
     seg = Segments(p, np.stack([n, n], axis=1), np.full(len(p), code, np.int8), fa, verts,
-                   keys + (code + 1) * (1 << 50), np.zeros(len(p), bool))
+                   keys + (code + 1) * (1 << 50), np.zeros(len(p), bool), fb)
     return seg, np.stack([fa, fb], axis=1)

@@ -20,6 +20,7 @@ MAX_LAYERS = 64      # at most this many surfaces counted along one ray
 THREAD_MIN_RAYS = 20000  # batches this large are split over two threads
 LOW_QUALITY_FACES = 1_000_000  # from here the BVH build outweighs its small traversal gain
 SHEET_TURN = 4.0     # a contour's own sheet: facets within this many corner-normal spreads
+SHEET_MAX_TURN = np.pi / 2  # ... and never more (callers may ask for less)
 
 
 class RayCaster:
@@ -88,7 +89,8 @@ class RayCaster:
 
     def count_occluders(self, points: np.ndarray, own_verts: np.ndarray, camera: Camera,
                         eps: float = SELF_EPS, sheet_radius: np.ndarray | None = None,
-                        sheet_face: np.ndarray | None = None, cap: int | None = None) -> np.ndarray:
+                        sheet_face: np.ndarray | None = None, sheet_max_turn=SHEET_MAX_TURN,
+                        cap: int | None = None) -> np.ndarray:
         """Quantitative invisibility: surfaces crossed between the eye and each point.
 
         points: (N, 3) world. own_verts: (N, 3·G) vertex ids in G groups of three (-1 padded):
@@ -106,13 +108,15 @@ class RayCaster:
         * Sheet points (``sheet_radius`` (N,) > 0 world units, carried by ``sheet_face`` (N,)):
           an interpolated contour point stands for a point of the smooth surface where the view
           ray is tangent. On the polygon it lies slightly off that surface, so its grazing ray
-          can clip facets of the same smooth sheet right beside it. A hit is such a clip only
-          when it is on the point's object, within ``sheet_radius`` of the point, and on a facet
-          that belongs to the carrying facet's smooth sheet: its normal turns from the carrying
-          facet's by at most SHEET_TURN times the angle the corner normals there turn from the
-          facet (the smooth surface's own bending over a facet or two). A real occluder in
-          front of a grazing ray faces the eye, which a facet of the grazing sheet cannot do, so
-          it always counts.
+          can clip facets of the same smooth sheet right beside it (so can a crease's ray along
+          the curved sheet on its grazing side). Let the turn be SHEET_TURN times the angle the
+          carrying facet's corner normals make with it (the smooth surface's own bending over a
+          facet or two), at most ``sheet_max_turn`` (scalar or (N,) radians). A hit is such a clip only when the ray grazes
+          the carrying facet within the turn, the hit is on the point's object, within
+          ``sheet_radius`` of the point, and on a facet whose normal is within the turn of the
+          carrying facet's. A real occluder in front of a grazing ray faces the eye, which a
+          facet of the grazing sheet cannot; on flat faces the turn is zero and nothing is
+          skipped.
 
         With ``cap``, a point stops once that many surfaces are counted (its QI is then ``cap``
         or more). Returns (N,) int32.
@@ -132,7 +136,11 @@ class RayCaster:
         if sheet:
             radius = sheet_radius * self.scale
             face_n = self.mesh.normals_of(sheet_face)
-            cos_turn = np.cos(np.minimum(SHEET_TURN * self._corner_spread(sheet_face), np.pi / 2))
+            turn = np.minimum(SHEET_TURN * self._corner_spread(sheet_face), sheet_max_turn)
+            cos_turn = np.cos(turn)
+            # only a ray that grazes the carrying facet runs along its sheet; one that leaves it
+            # steeply meets a parallel facet (a stair's next tread) only across real space
+            radius = np.where(np.abs(_rowdot(face_n, d)) <= np.sin(turn), radius, 0.0)
         active = np.flatnonzero(remaining > 0)
         faces = self.mesh.faces
         groups = own_verts.shape[1] // 3

@@ -97,4 +97,4 @@ def with_front(seg: Segments, mesh: Mesh, camera: Camera) -> Segments:
     """The same segments with ``front`` set for this view (for view-independent lines cached
     across frames)."""
     front = face_front(mesh, camera, seg.face) > 0 if len(seg) else np.zeros(0, bool)
-    return Segments(seg.p, seg.normal, seg.kind, seg.face, seg.verts, seg.keys, front)
+    return Segments(seg.p, seg.normal, seg.kind, seg.face, seg.verts, seg.keys, front, seg.face2)

@@ -133,7 +133,7 @@ def build_segments(mesh: Mesh, faces: np.ndarray, slots: np.ndarray, t: np.ndarr
     else:
         front = np.ones(len(faces), bool)
     return Segments(p[sel], nrm[sel], np.full(len(sel), TYPE_CODE[kind], np.int8), faces, f,
-                    keys[sel], front), seg_score
+                    keys[sel], front, np.full(len(faces), -1, np.int64)), seg_score
 
 
 def drop_weak_chains(seg: Segments, min_length: float, camera: Camera | None = None,

@@ -239,10 +239,35 @@ def _qi_on_pieces(proj: Projected, seg: Segments, piece: np.ndarray, t: np.ndarr
     pts, _, _ = point_on_piece(proj, piece, t, camera.ortho)
     rows = proj.lines.piece_seg[piece]
     own = seg.verts[rows]
-    # only interpolated contours stand for a smooth surface off the facets; every other line
-    # lies on the mesh as drawn, and its visibility there is exact (see count_occluders)
-    radius = np.where(seg.kind[rows] == TYPE_CODE["contour"], self_radius(caster.mesh, own), 0.0)
-    return caster.count_occluders(pts, own, camera, sheet_radius=radius, sheet_face=seg.face[rows], cap=cap)
+    sheet = sheet_faces(caster.mesh, seg, rows, pts, camera)
+    radius = np.where(sheet >= 0, self_radius(caster.mesh, own), 0.0)
+    max_turn = np.where(seg.kind[rows] == TYPE_CODE["contour"], np.pi / 2, EDGE_SHEET_MAX_TURN)
+    return caster.count_occluders(pts, own, camera, sheet_radius=radius, sheet_face=np.maximum(sheet, 0),
+                                  sheet_max_turn=max_turn, cap=cap)
+
+
+SHEET_TYPES = tuple(TYPE_CODE[k] for k in ("contour", "silhouette", "boundary", "crease"))
+EDGE_SHEET_MAX_TURN = np.radians(30.0)  # a mesh edge's grazing sheet bends at most this much
+
+
+def sheet_faces(mesh, seg: Segments, rows: np.ndarray, pts: np.ndarray, camera) -> np.ndarray:
+    """(N,) the face whose smooth sheet a line point's ray may graze (see
+    RayCaster.count_occluders), -1 for none. An interpolated contour grazes its carrying face's
+    sheet. A mesh edge lies on its faces exactly, but the faces on its more grazing side may
+    stand for a curved sheet (a crease beside a contour, where refinement bulged them by a
+    fraction of a pixel): that side's sheet. On flat faces the rule skips nothing, so a
+    faceted solid keeps exact visibility. Intersections and other lines: none."""
+    kind = seg.kind[rows]
+    face, other = seg.face[rows], seg.face2[rows]
+    out = np.where(np.isin(kind, SHEET_TYPES), face, -1)
+    two = (kind != TYPE_CODE["contour"]) & (out >= 0) & (other >= 0)
+    if two.any():
+        k = np.flatnonzero(two)
+        view = camera.view_vectors(pts[k])
+        g0 = np.abs(np.einsum("ij,ij->i", mesh.normals_of(face[k]), view))
+        g1 = np.abs(np.einsum("ij,ij->i", mesh.normals_of(other[k]), view))
+        out[k] = np.where(g1 < g0, other[k], face[k])
+    return out
 
 
 def hide_coincident(proj: Projected, el: Elementary, qi: np.ndarray, ortho: bool) -> np.ndarray:

@@ -50,10 +50,10 @@ def end_to_end() -> None:
 
 def sweep_vs_brute() -> None:
     from nprcli.camera import orbit_camera
-    from nprcli.mesh import Mesh
-    from nprcli.mesh_io import load_objects
+    from nprcli.mesh.mesh import Mesh
+    from nprcli.mesh.load import load_objects
     from nprcli.pipeline import Pipeline
-    from nprcli.sweep import find_intersections
+    from nprcli.visibility.sweep import find_intersections
 
     print("## Sweep-line vs brute-force all pairs (same projected feature segments)")
     print(f"{'model':18s} {'segments':>8s} {'hits':>6s} {'same':>5s} {'sweep s':>8s} {'brute s':>8s} {'ratio':>6s}")
@@ -79,9 +79,9 @@ def sweep_vs_brute() -> None:
 
 def ray_throughput() -> None:
     from nprcli.camera import orbit_camera
-    from nprcli.mesh import Mesh
-    from nprcli.mesh_io import load_objects
-    from nprcli.raycast import RayCaster
+    from nprcli.mesh.mesh import Mesh
+    from nprcli.mesh.load import load_objects
+    from nprcli.visibility.raycast import RayCaster
 
     print("## Embree ray throughput (bunny, rays from the eye toward random surface points)")
     mesh = Mesh.from_objects(load_objects(MODELS / "stanford-bunny.obj"))
@@ -109,8 +109,8 @@ SCALE_SCRIPT = r"""
 import json, resource, sys, time
 import numpy as np
 t0 = time.perf_counter()
-from nprcli.mesh import Mesh
-from nprcli.mesh_io import RawObject, load_objects
+from nprcli.mesh.mesh import Mesh
+from nprcli.mesh.load import RawObject, load_objects
 from nprcli.stats import Stats
 from nprcli.render import RenderRequest, render
 name, copies, spacing, lines, out = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), sys.argv[4], sys.argv[5]
@@ -168,7 +168,7 @@ def scale(repeat: int = 3) -> None:
 def _write_copies(model: Path, copies: int, dest: Path) -> None:
     """An OBJ of ``copies`` side-by-side copies of ``model``, one ``o`` object each."""
     sys.path.insert(0, str(ROOT))
-    from nprcli.mesh_io import load_objects
+    from nprcli.mesh.load import load_objects
     base = load_objects(model)[0]
     ext = base.vertices.max(0) - base.vertices.min(0)
     side = int(round(copies ** 0.5))

@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable
 
-from .atomic import write_atomic
-from .errors import NprError
+from nprcli.output.atomic import write_atomic
+from nprcli.errors import NprError
 
 MESH_EXTS = (".obj", ".off", ".ply", ".stl", ".glb", ".gltf")
 NAME_FIELDS = ("stem", "style", "frame", "parent", "index")
@@ -95,7 +95,7 @@ def parse_shard(text: str | None) -> tuple[int, int] | None:
 
 
 def parse_formats(text: str) -> list[str]:
-    from .render import FORMATS
+    from nprcli.render import FORMATS
 
     fmts: list[str] = []
     for f in (v.strip().lower() for v in text.split(",")):
@@ -190,7 +190,7 @@ def render_one(input_path: str, outputs: list, style, camera: dict, size, lines,
     rec = {"input": input_path, "status": "ok", "outputs": [p for p, _ in outputs], "counts": {},
            "seconds": 0.0, "error": None}
     try:
-        from .render import CameraSpec, RenderRequest, render
+        from nprcli.render import CameraSpec, RenderRequest, render
 
         for path, _ in outputs:
             folder = os.path.dirname(path)

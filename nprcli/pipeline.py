@@ -12,13 +12,13 @@ from functools import cached_property, wraps
 
 import numpy as np
 
-from . import features as ft
-from .camera import Camera
-from .chains import Polylines, chain_segments, clip_polylines, edge_chains, view_planes
-from .mesh import Mesh
-from .stats import Stats
-from .strokes import Stroke, build_strokes
-from .visibility import (Projected, assign_qi, elementary_segments, hide_coincident, refine_transitions,
+from nprcli.lines import features as ft
+from nprcli.camera import Camera
+from nprcli.lines.chains import Polylines, chain_segments, clip_polylines, edge_chains, view_planes
+from nprcli.mesh.mesh import Mesh
+from nprcli.stats import Stats
+from nprcli.visibility.strokes import Stroke, build_strokes
+from nprcli.visibility.elementary import (Projected, assign_qi, elementary_segments, hide_coincident, refine_transitions,
                          split_points, surface_crossings)
 
 INTERSECTION_TOL_PX = 1e-6
@@ -87,7 +87,7 @@ class Pipeline:
 
     @stage
     def refined(self):
-        from .refine import refine_near_contours
+        from nprcli.mesh.refine import refine_near_contours
         r = refine_near_contours(self.mesh, self.corner_normals, self.crease_edges, self.camera,
                                  self.features.refine_tolerance)
         self.stats.count("refine_levels", r.levels)
@@ -160,7 +160,7 @@ class Pipeline:
             edges = ft.silhouette_edges(self.surface, self.camera)
             self.stats.count("edges_tested", len(self.surface.edges))
             return edges
-        from .silhouette_search import SilhouetteTracker
+        from nprcli.lines.silhouette_search import SilhouetteTracker
         if self.tracker is None or self.tracker.mesh is not self.surface:
             self.tracker = SilhouetteTracker(self.surface, self.features.fraction)
         found = self.tracker.frame(self.camera)
@@ -212,7 +212,7 @@ class Pipeline:
 
     @stage
     def intersection_data(self):
-        from .intersections import intersection_segments
+        from nprcli.lines.intersections import intersection_segments
         seg, pairs = intersection_segments(self.surface, within_objects=self.draws("intersection"))
         self.stats.count("intersection_segments", len(seg))
         return seg, pairs
@@ -224,7 +224,7 @@ class Pipeline:
     @stage
     def curvature(self):
         """Per-vertex curvature tensors (view-independent: cached on the mesh when unrefined)."""
-        from .curvature import LINE_SMOOTH, vertex_curvatures
+        from nprcli.mesh.curvature import LINE_SMOOTH, vertex_curvatures
         if self.refining:
             return vertex_curvatures(self.surface, self.surface_normals, smooth=LINE_SMOOTH)
         key = ("curvature", self.features.crease_angle, LINE_SMOOTH)
@@ -234,14 +234,14 @@ class Pipeline:
 
     @stage
     def suggestive(self) -> ft.Segments:
-        from .suggestive import suggestive_segments
+        from nprcli.lines.suggestive import suggestive_segments
         seg = suggestive_segments(self.surface, self.curvature, self.camera)
         self.stats.count("suggestive_segments", len(seg))
         return seg
 
     @stage
     def ridges_valleys(self) -> ft.Segments:
-        from .ridges import ridge_valley_segments, with_front
+        from nprcli.lines.ridges import ridge_valley_segments, with_front
         kinds = tuple(k for k in ("ridge", "valley") if self.draws(k))
         key = ("ridges_valleys", self.features.crease_angle, kinds)
         seg = self.mesh.cache.get(key) if not self.refining else None
@@ -303,7 +303,7 @@ class Pipeline:
     @stage
     def ray_caster(self):
         if self.caster is None or self.caster.mesh is not self.surface:
-            from .raycast import RayCaster
+            from nprcli.visibility.raycast import RayCaster
             self.caster = RayCaster(self.surface)
         self.caster.corner_normals = self.surface_normals
         return self.caster
@@ -312,7 +312,7 @@ class Pipeline:
     def gbuffer(self):
         """Primary rays per pixel: depth, normals, ids, shading. Only fills, image-space edges
         and z-buffer visibility ask for it."""
-        from .gbuffer import render_gbuffer
+        from nprcli.visibility.gbuffer import render_gbuffer
         caster = self.ray_caster
         before = caster.rays_cast
         gb = render_gbuffer(caster, self.surface_normals, self.camera, self.supersample)
@@ -343,7 +343,7 @@ class Pipeline:
 
     def _fast_visibility(self) -> np.ndarray:
         """The cheaper alternatives: depth-buffer comparison, or Appel's QI propagation."""
-        from .fast_visibility import appel_qi, zbuffer_qi
+        from nprcli.visibility.fast import appel_qi, zbuffer_qi
         if self.features.visibility == "zbuffer":
             r = zbuffer_qi(self)
         else:
@@ -357,7 +357,7 @@ class Pipeline:
     def image_strokes(self) -> list[Stroke]:
         """--method image: Sobel + threshold on the G-buffer, traced to sub-pixel polylines,
         each point given depth, position, normal and face from the buffer (type image-edge)."""
-        from .image_edges import image_edge_polylines
+        from nprcli.lines.image_edges import image_edge_polylines
         gb = self.gbuffer
         _, lines = image_edge_polylines(gb, self.features.image_edges)
         out = []

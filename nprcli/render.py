@@ -10,18 +10,18 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .atomic import write_atomic
-from .camera import Camera, orbit_camera
-from .cli_options import format_of  # noqa: F401  (re-exported for callers of render)
-from .errors import NprError
-from .features import LINE_TYPES
-from .mesh import Mesh
-from .mesh_io import load_objects
-from .pipeline import Features, Pipeline
-from .stats import Stats
-from .style import Dash, LineSet, Select, Style, style_hash
-from .styling import build_layers, needed_data, point_attributes
+from nprcli import __version__
+from nprcli.output.atomic import write_atomic
+from nprcli.camera import Camera, orbit_camera
+from nprcli.cli.options import format_of  # noqa: F401  (re-exported for callers of render)
+from nprcli.errors import NprError
+from nprcli.lines.features import LINE_TYPES
+from nprcli.mesh.mesh import Mesh
+from nprcli.mesh.load import load_objects
+from nprcli.pipeline import Features, Pipeline
+from nprcli.stats import Stats
+from nprcli.style.schema import Dash, LineSet, Select, Style, style_hash
+from nprcli.style.shading import build_layers, needed_data, point_attributes
 
 FORMATS = ("svg", "png", "json")
 
@@ -68,7 +68,7 @@ class FillOutput:
 
 def build_fills(style: Style, pipe: Pipeline, seed: int, plotter: bool) -> FillOutput:
     """Run the fills the style asks for, in order (each is a stage of its own)."""
-    from .fills import run_fills
+    from nprcli.fills import run_fills
     return run_fills(style, pipe, seed, plotter)
 
 
@@ -217,20 +217,20 @@ def render_view(req: RenderRequest, style: Style, mesh: Mesh, camera: Camera, st
 
 def _encode(fmt, layers, strokes, style, camera, width, height, meta, pen_px, fills=None) -> bytes:
     if fmt == "svg":
-        from .svg_out import write_svg
+        from nprcli.output.svg import write_svg
         return write_svg(layers, width, height, style.page.dpi, style.page.background, meta,
                          pen_px, fills.svg if fills is not None else ()).encode()
     if fmt == "png":
         import io
 
-        from .png_out import render_png
+        from nprcli.output.png import render_png
         img = render_png(layers, width, height, style.page.background, pen_px,
                          fills.raster if fills is not None else None)
         buf = io.BytesIO()
         img.save(buf, format="PNG")
         return buf.getvalue()
-    from .json_out import drawing_json
-    from .styling import depth_range, selects
+    from nprcli.output.json_doc import drawing_json
+    from nprcli.style.shading import depth_range, selects
     drange = depth_range(strokes)
     styled = {}
     for i, s in enumerate(strokes):

@@ -23,7 +23,7 @@ CELL, RENDER, LABEL_W, HEAD_H = 256, 512, 110, 22
 
 def main() -> None:
     npr = Path(sys.executable).parent / "npr"
-    cmd = [str(npr)] if npr.exists() else [sys.executable, "-m", "nprcli.cli"]
+    cmd = [str(npr)] if npr.exists() else [sys.executable, "-m", "nprcli.cli.app"]
     sheet = Image.new("RGB", (LABEL_W + CELL * len(NAMES), HEAD_H + CELL * len(STYLES)), "white")
     draw = ImageDraw.Draw(sheet)
     for c, name in enumerate(NAMES):

@@ -63,8 +63,8 @@ def trimesh_parts(*meshes, names=None):
 
 def make_mesh(*meshes):
     """A nprcli Mesh with one object per trimesh mesh."""
-    from nprcli.mesh import Mesh
-    from nprcli.mesh_io import RawObject
+    from nprcli.mesh.mesh import Mesh
+    from nprcli.mesh.load import RawObject
 
     return Mesh.from_objects([RawObject(n, v, f) for n, v, f in trimesh_parts(*meshes)])
 

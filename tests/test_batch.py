@@ -13,7 +13,7 @@ import pytest
 from click.testing import CliRunner
 
 from nprcli import batch as b
-from nprcli.cli_batch import batch
+from nprcli.cli.batch import batch
 from nprcli.errors import NprError
 
 from conftest import MODELS, REPO, npr_command
@@ -22,8 +22,8 @@ SIZE = "160x160"
 
 
 def batch_cmd() -> list[str]:
-    """The stand-alone entry of the command (works before cli.py registers it)."""
-    return [sys.executable, "-m", "nprcli.cli_batch"]
+    """``npr batch`` through ``python -m nprcli.cli`` (no installed script needed)."""
+    return [sys.executable, "-m", "nprcli.cli", "batch"]
 
 
 def run_batch(*args, timeout=300) -> subprocess.CompletedProcess:
@@ -217,7 +217,7 @@ def crash_on_spot(input_path, *args):
 
 
 def test_crashing_worker_fails_only_its_model(models, tmp_path):
-    from nprcli.style import Style
+    from nprcli.style.schema import Style
 
     jobs = b.plan(b.expand_inputs([str(models)]), str(tmp_path / "out"), "{index}", "default", ["svg"])
     (tmp_path / "out").mkdir()

@@ -130,7 +130,7 @@ def _octahedron():
 
 
 def _exact_zero_count(pipe, cam):
-    from nprcli import features as ft
+    from nprcli.lines import features as ft
     m = pipe.mesh
     d = ft._dot3(pipe.corner_normals, cam.view_vectors(m.vertices[m.faces]))
     return int((d == 0).sum())

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from nprcli import shapes
-from nprcli.curvature import LINE_SMOOTH, vertex_curvatures
-from nprcli.features import TYPE_CODE
-from nprcli.ridges import ridge_valley_segments
+from nprcli.mesh import shapes
+from nprcli.mesh.curvature import LINE_SMOOTH, vertex_curvatures
+from nprcli.lines.features import TYPE_CODE
+from nprcli.lines.ridges import ridge_valley_segments
 
 
 def tube(radius=0.5, height=4.0, sections=64, rings=40):
@@ -107,7 +107,7 @@ def test_ridge_of_a_crest():
     assert len(ridge) > 0 and np.all(ridge.kind == TYPE_CODE["ridge"])
     assert np.abs(ridge.p[..., 0]).max() < 0.02
     assert np.ptp(ridge.p[..., 1]) > 1.8                           # the whole crest
-    from nprcli.chains import chain_segments
+    from nprcli.lines.chains import chain_segments
     assert len(chain_segments(ridge)) == 1                          # one chain: shared edge keys
     valley = ridge_valley_segments(mesh, c, kind="valley", threshold=0.5, scale=1.0, min_length=0.2)
     assert len(valley) > 0 and np.all(np.abs(valley.p[..., 0]) > 0.2)
@@ -121,8 +121,8 @@ def test_nefertiti_speed():
     path = MODELS / "nefertiti.obj"
     if not path.exists():
         raise FileNotFoundError(f"test model missing: {path}")
-    from nprcli.mesh import Mesh
-    from nprcli.mesh_io import load_objects
+    from nprcli.mesh.mesh import Mesh
+    from nprcli.mesh.load import load_objects
     mesh = Mesh.from_objects(load_objects(path))
     cn = mesh.corner_normals()
     t = time.perf_counter()

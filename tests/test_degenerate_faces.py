@@ -12,11 +12,11 @@ from click.testing import CliRunner
 from scipy.spatial import cKDTree
 
 from conftest import MODELS, write_obj
-from nprcli import mesh as mesh_mod
-from nprcli.cli import main
-from nprcli.mesh import Mesh
-from nprcli.mesh_io import RawObject, load_objects
-from nprcli.shapes import icosphere
+from nprcli.mesh import mesh as mesh_mod
+from nprcli.cli.app import main
+from nprcli.mesh.mesh import Mesh
+from nprcli.mesh.load import RawObject, load_objects
+from nprcli.mesh.shapes import icosphere
 
 BUNNY = MODELS / "stanford-bunny.obj"
 TRANSFORMS = [(1.0, 0.0), (1e-3, 0.0), (1e5, 0.0), (1.0, 1e-3), (1.0, 1e5)]  # (scale, shift)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from conftest import MODELS
-from nprcli.accuracy import two_sphere_scene
-from nprcli.fast_visibility import appel_qi, mislabelled_fraction, segment_lengths, zbuffer_qi
+from nprcli.bench.accuracy import two_sphere_scene
+from nprcli.visibility.fast import appel_qi, mislabelled_fraction, segment_lengths, zbuffer_qi
 from nprcli.pipeline import Features, Pipeline
 
 
@@ -21,8 +21,8 @@ def two_spheres():
 @pytest.fixture(scope="module")
 def bunny():
     from nprcli.camera import orbit_camera
-    from nprcli.mesh import Mesh
-    from nprcli.mesh_io import load_objects
+    from nprcli.mesh.mesh import Mesh
+    from nprcli.mesh.load import load_objects
 
     path = MODELS / "stanford-bunny.obj"
     if not path.exists():

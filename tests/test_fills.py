@@ -15,8 +15,8 @@ from conftest import MODELS, run_npr
 from nprcli.camera import Camera
 from nprcli.fills import run_fills
 from nprcli.pipeline import Pipeline
-from nprcli.shapes import as_mesh, icosphere
-from nprcli.style import Fill, load_style, parse_style
+from nprcli.mesh.shapes import as_mesh, icosphere
+from nprcli.style.schema import Fill, load_style, parse_style
 
 FILL_STYLES = ["toon", "toon-highlight", "comic", "sketch", "stipple", "hatch", "engrave"]
 SIZE = 384

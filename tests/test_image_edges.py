@@ -8,12 +8,12 @@ import itertools
 import numpy as np
 import pytest
 
-from nprcli.accuracy import _point_segment_distance, sphere_scene
+from nprcli.bench.accuracy import _point_segment_distance, sphere_scene
 from nprcli.camera import orbit_camera
-from nprcli.image_edges import (detect_edges, headlight_shade, image_edge_polylines, polylines_to_segments,
+from nprcli.lines.image_edges import (detect_edges, headlight_shade, image_edge_polylines, polylines_to_segments,
                                 trace_polylines)
 from nprcli.pipeline import Features, Pipeline
-from nprcli.shapes import as_mesh
+from nprcli.mesh.shapes import as_mesh
 
 
 def gbuffer(mesh, cam):
@@ -201,7 +201,7 @@ def test_edges_cli_outputs(tmp_path):
     from click.testing import CliRunner
     from PIL import Image
 
-    from nprcli.cli_edges import edges
+    from nprcli.cli.edges import edges
 
     src = _disc_png(tmp_path / "disc.png")
     res = CliRunner().invoke(edges, [str(src), "-o", str(tmp_path / "e.png"), "-o", str(tmp_path / "e.svg"),
@@ -229,7 +229,7 @@ def _run_edges_subprocess(*args, cwd):
     import subprocess
     import sys
 
-    code = "from nprcli.cli_edges import edges; edges()"
+    code = "from nprcli.cli.edges import edges; edges()"
     return subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True,
                           cwd=cwd, timeout=120)
 

@@ -4,7 +4,7 @@ import numpy as np
 
 from nprcli.camera import Camera
 from nprcli.pipeline import Features, Pipeline
-from nprcli.shapes import as_mesh, icosphere
+from nprcli.mesh.shapes import as_mesh, icosphere
 
 
 def _circle_points(c0, r0, c1, r1, n=4000):
@@ -53,9 +53,9 @@ def test_separate_objects_have_no_intersection_lines():
 def test_copies_of_a_self_intersecting_object_match_a_full_search():
     """Translated copies reuse the first object's candidate pairs; what they find must equal
     searching every copy from scratch."""
-    from nprcli.intersections import intersection_segments
-    from nprcli.mesh import Mesh
-    from nprcli.mesh_io import RawObject
+    from nprcli.lines.intersections import intersection_segments
+    from nprcli.mesh.mesh import Mesh
+    from nprcli.mesh.load import RawObject
 
     (va, fa), (vb, fb) = icosphere(3), icosphere(3, 0.8, (0.9, 0.2, 0.1))  # one object through itself
     v = np.vstack([va, vb])
@@ -77,10 +77,10 @@ def test_copies_of_a_self_intersecting_object_match_a_full_search():
 def test_copies_found_in_a_mesh_not_built_by_from_objects(monkeypatch):
     """A refined mesh has its faces out of object order and no record of copies: they are
     compared there, and what they find equals a full search."""
-    from nprcli import intersections
-    from nprcli.intersections import intersection_segments
-    from nprcli.mesh import Mesh
-    from nprcli.mesh_io import RawObject
+    from nprcli.lines import intersections
+    from nprcli.lines.intersections import intersection_segments
+    from nprcli.mesh.mesh import Mesh
+    from nprcli.mesh.load import RawObject
 
     (va, fa), (vb, fb) = icosphere(3), icosphere(3, 0.8, (0.9, 0.2, 0.1))
     v = np.vstack([va, vb])

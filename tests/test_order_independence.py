@@ -15,8 +15,8 @@ import pytest
 from click.testing import CliRunner
 from scipy.spatial import cKDTree
 
-from nprcli.cli import main
-from nprcli.mesh_io import load_objects
+from nprcli.cli.app import main
+from nprcli.mesh.load import load_objects
 
 MODELS = Path(__file__).resolve().parents[2] / "shared" / "models"
 STEP_PX = 0.01

@@ -6,7 +6,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from PIL import Image, ImageDraw
 
-from nprcli.outline import fmt_num, polygons_to_svg_path, stroke_polygons
+from nprcli.marks.outline import fmt_num, polygons_to_svg_path, stroke_polygons
 
 
 # ---------------------------------------------------------------- helpers

@@ -9,10 +9,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from nprcli.camera import Camera
-from nprcli.mesh import Mesh
-from nprcli.mesh_io import RawObject
+from nprcli.mesh.mesh import Mesh
+from nprcli.mesh.load import RawObject
 from nprcli.pipeline import Features, Pipeline
-from nprcli.shapes import icosphere, torus
+from nprcli.mesh.shapes import icosphere, torus
 
 SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 W = H = 400

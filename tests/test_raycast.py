@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from nprcli import raycast
-from nprcli.shapes import as_mesh, icosphere
+from nprcli.visibility import raycast
+from nprcli.mesh.shapes import as_mesh, icosphere
 
 
 def _hits(caster, n=2000):

@@ -5,13 +5,13 @@ per-face lookups without whole-mesh arrays, and the byte-level OBJ reader."""
 import numpy as np
 import pytest
 
-from nprcli import mesh as mesh_mod
+from nprcli.mesh import mesh as mesh_mod
 from nprcli.camera import Camera, orbit_camera
-from nprcli.corners import CornerNormals
-from nprcli.mesh import Mesh, unique_rows
-from nprcli.mesh_io import RawObject, load_objects
+from nprcli.mesh.corners import CornerNormals
+from nprcli.mesh.mesh import Mesh, unique_rows
+from nprcli.mesh.load import RawObject, load_objects
 from nprcli.pipeline import Features, Pipeline
-from nprcli.shapes import as_mesh, icosphere
+from nprcli.mesh.shapes import as_mesh, icosphere
 
 
 def _cube():

@@ -7,15 +7,15 @@ import pytest
 
 from conftest import MODELS
 from nprcli.camera import Camera, orbit_camera
-from nprcli.features import silhouette_edges
-from nprcli.shapes import as_mesh, icosphere, torus
-from nprcli.silhouette_search import SilhouetteTracker, random_search, recall
+from nprcli.lines.features import silhouette_edges
+from nprcli.mesh.shapes import as_mesh, icosphere, torus
+from nprcli.lines.silhouette_search import SilhouetteTracker, random_search, recall
 
 
 @pytest.fixture(scope="module")
 def bunny():
-    from nprcli.mesh import Mesh
-    from nprcli.mesh_io import load_objects
+    from nprcli.mesh.mesh import Mesh
+    from nprcli.mesh.load import load_objects
 
     path = MODELS / "stanford-bunny.obj"
     if not path.exists():

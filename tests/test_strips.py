@@ -7,13 +7,13 @@ import pytest
 from PIL import Image
 
 from conftest import assert_one_line_error, run_npr
-from nprcli import stroke_textures as stx
+from nprcli.marks import textures as stx
 from nprcli.errors import NprError, StyleError
-from nprcli.png_out import render_png
-from nprcli.strips import build_strip, profiled_polyline, render_textured, texcoord_u
-from nprcli.style import StrokeTexture, parse_style
-from nprcli.styling import Layer, Mark
-from nprcli.svg_out import mark_element
+from nprcli.output.png import render_png
+from nprcli.marks.strips import build_strip, profiled_polyline, render_textured, texcoord_u
+from nprcli.style.schema import StrokeTexture, parse_style
+from nprcli.style.shading import Layer, Mark
+from nprcli.output.svg import mark_element
 
 
 def cross(a, b, c):
@@ -244,7 +244,7 @@ def test_same_seed_same_pixels_and_bytes(tmp_path, small_sphere_obj):
 
 @pytest.mark.parametrize("name", ["brush", "charcoal", "stylized"])
 def test_bundled_stroke_styles(name, tmp_path, small_sphere_obj):
-    from nprcli.style import load_style
+    from nprcli.style.schema import load_style
     s = load_style(name)
     assert any(ls.texture is not None for ls in s.line_sets)
     png = tmp_path / "o.png"

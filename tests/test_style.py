@@ -7,11 +7,11 @@ from pathlib import Path
 
 import pytest
 
-from nprcli import style as st
+from nprcli.style import schema as st
 from nprcli.errors import NprError, StyleError
-from nprcli.style import (BUNDLED_DIR, LineSet, Style, bundled_names, json_schema, load_style,
+from nprcli.style.schema import (BUNDLED_DIR, LineSet, Style, bundled_names, json_schema, load_style,
                           parse_style, resolve_style_path, style_hash, style_to_dict)
-from nprcli.yaml_marks import format_path, load_marked
+from nprcli.style.yaml_marks import format_path, load_marked
 
 EXPECTED_BUNDLED = {"default", "pencil", "ink", "technical", "sketchy", "plotter", "fade"}
 
@@ -27,7 +27,7 @@ def error_of(text, filename="s.yaml") -> str:
 def test_bundled_names():
     assert EXPECTED_BUNDLED <= set(bundled_names())
     assert bundled_names() == sorted(bundled_names())
-    assert BUNDLED_DIR == Path(st.__file__).resolve().parent.parent / "styles"
+    assert (BUNDLED_DIR / "default.yaml").is_file()
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED_BUNDLED))

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from conftest import run_npr
-from nprcli.style import StrokeShape, parse_style
-from nprcli.turning import (LEFT, RIGHT, STRAIGHT, apply_turning, choose, classify, left_normal,
+from nprcli.style.schema import StrokeShape, parse_style
+from nprcli.marks.turning import (LEFT, RIGHT, STRAIGHT, apply_turning, choose, classify, left_normal,
                             shape_polyline, subdivide)
 
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..style import Fill, color_rgb
+from nprcli.style.schema import Fill, color_rgb
 
 METHODS = ("toon", "sketch", "stipple", "hatch", "engrave")
 _SEED_SALT = {name: i + 101 for i, name in enumerate(METHODS)}
@@ -79,7 +79,7 @@ def object_ids(fill: Fill, mesh) -> np.ndarray | None:
         elif entry.strip().isdigit() and int(entry) < len(names):
             ids.add(int(entry))
         else:
-            from ..errors import NprError
+            from nprcli.errors import NprError
             raise NprError(f"fill {fill.type}: no object '{entry}' (objects: {', '.join(names)})")
     return np.array(sorted(ids), np.int64)
 
@@ -119,7 +119,7 @@ def over(dst: np.ndarray | None, src: np.ndarray | None) -> np.ndarray | None:
 
 def run_fills(style, pipe, seed: int, plotter: bool):
     """Run the style's fills in order; later fills draw over earlier ones."""
-    from ..render import FillOutput
+    from nprcli.render import FillOutput
     import importlib
     out = FillOutput()
     stats = pipe.stats

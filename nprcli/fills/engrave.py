@@ -25,11 +25,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..render import FillOutput
-from ..styling import Mark, simplify
-from ..svg_out import mark_element
-from . import brightness, pixel_mask, rgb
-from .trace import chain, iso_segments
+from nprcli.render import FillOutput
+from nprcli.style.shading import Mark, simplify
+from nprcli.output.svg import mark_element
+from nprcli.fills import brightness
+from nprcli.fills import pixel_mask
+from nprcli.fills import rgb
+from nprcli.fills.trace import chain, iso_segments
 
 MIN_WIDTH_PX = 0.25
 MAX_WIDTH = 3.0     # x thickness: widest line on screen, px

@@ -25,9 +25,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..render import FillOutput
-from ..styling import Layer, Mark
-from . import object_ids, rgb
+from nprcli.render import FillOutput
+from nprcli.style.shading import Layer, Mark
+from nprcli.fills import object_ids
+from nprcli.fills import rgb
 
 
 def _interp_normal(pipe, face, p):
@@ -58,7 +59,7 @@ def _light(pipe, fill, p):
     """Unit direction toward the light at points p."""
     cam = pipe.camera
     if fill.light is not None:
-        from . import light_world
+        from nprcli.fills import light_world
         return np.broadcast_to(light_world(cam, fill.light), p.shape)
     v = np.asarray(cam.view_vectors(p), np.float64)
     return v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-300)

@@ -16,8 +16,11 @@ from __future__ import annotations
 import numpy as np
 from PIL import Image, ImageDraw
 
-from ..render import FillOutput
-from . import coverage, darkness, pixel_mask, rgb
+from nprcli.render import FillOutput
+from nprcli.fills import coverage
+from nprcli.fills import darkness
+from nprcli.fills import pixel_mask
+from nprcli.fills import rgb
 
 MAX_DARK = 0.85
 SS = 2   # stroke textures are drawn at 2x and reduced (anti-aliasing)

@@ -16,9 +16,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..render import FillOutput
-from ..styling import Layer, Mark
-from . import darkness, pixel_mask, rgb
+from nprcli.render import FillOutput
+from nprcli.style.shading import Layer, Mark
+from nprcli.fills import darkness
+from nprcli.fills import pixel_mask
+from nprcli.fills import rgb
 
 
 def dots(fill, ctx) -> np.ndarray:

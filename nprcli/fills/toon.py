@@ -19,11 +19,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..outline import fmt_num, polygons_to_svg_path
-from ..render import FillOutput
-from ..styling import simplify
-from . import coverage, n_dot_l, rgb
-from .trace import region_loops
+from nprcli.marks.outline import fmt_num, polygons_to_svg_path
+from nprcli.render import FillOutput
+from nprcli.style.shading import simplify
+from nprcli.fills import coverage
+from nprcli.fills import n_dot_l
+from nprcli.fills import rgb
+from nprcli.fills.trace import region_loops
 
 SIMPLIFY_PX = 0.2
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from nprcli.camera import Camera
-from nprcli.shapes import icosphere
+from nprcli.mesh.shapes import icosphere
 
 from ._util import UP_Y, assert_finite, box, mesh_of, render, total_length
 

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from nprcli.camera import Camera
-from nprcli.shapes import torus
+from nprcli.mesh.shapes import torus
 
 from ._util import UP_Z, assert_finite, mesh_of, render, resample, torus_hidden
 

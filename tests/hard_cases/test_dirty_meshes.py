@@ -10,9 +10,9 @@ import pytest
 
 from conftest import run_npr, write_obj
 from nprcli.camera import Camera
-from nprcli.mesh import Mesh
-from nprcli.mesh_io import load_objects
-from nprcli.shapes import icosphere
+from nprcli.mesh.mesh import Mesh
+from nprcli.mesh.load import load_objects
+from nprcli.mesh.shapes import icosphere
 
 from ._util import UP_Y, assert_finite, render
 
@@ -104,7 +104,7 @@ def test_sliver_strip_on_a_plane(thin):
     edge is the square's own)."""
     v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, -thin, thin]], float)
     f = np.array([[0, 1, 2], [0, 2, 3], [1, 0, 4]])
-    from nprcli.mesh_io import RawObject
+    from nprcli.mesh.load import RawObject
 
     mesh = Mesh.from_objects([RawObject("s", v, f)])
     cam = Camera(np.array([0.5, 0.5, 5.0]), np.array([0.5, 0.5, 0.0]), UP_Y, 400, 400, ortho=True,

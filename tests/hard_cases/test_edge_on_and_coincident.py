@@ -85,7 +85,7 @@ def test_two_coincident_spheres_ortho_view_drawn_once():
     """Two identical spheres, one exactly behind the other along an orthographic view:
     their contours coincide in the image. Expected: the front one fully visible (QI 0), the
     rear one fully hidden (QI > 0), no NaN."""
-    from nprcli.shapes import icosphere
+    from nprcli.mesh.shapes import icosphere
 
     front = icosphere(3, 1.0, (0, 0, 0))
     rear = icosphere(3, 1.0, (0, 0, -4.0))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from nprcli.camera import Camera
-from nprcli.raycast import RayCaster
+from nprcli.visibility.raycast import RayCaster
 
 from ._util import UP_Y, UP_Z, box, mesh_of, render
 

@@ -9,7 +9,7 @@ import pytest
 
 from conftest import run_npr, write_obj
 from nprcli.camera import Camera
-from nprcli.shapes import icosphere
+from nprcli.mesh.shapes import icosphere
 
 from ._util import UP_Y, UP_Z, assert_finite, hausdorff, mesh_of, render, total_length, uv_sphere
 

@@ -1,0 +1,1 @@
+"""Accuracy-versus-time sweeps of every accuracy knob (``npr bench accuracy``)."""

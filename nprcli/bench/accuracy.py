@@ -1,0 +1,361 @@
+"""`npr bench accuracy`: what every accuracy knob costs in time, against analytic ground truth.
+
+Each knob is swept over its settings; each row records the error (with its unit) and the
+seconds it took. Scenes: a unit sphere (perspective, eye on the z axis: its contour is a
+circle of angular radius asin(1/D)) and a torus (orthographic, contour solved per meridian).
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from nprcli.camera import Camera
+from nprcli.pipeline import Features, Pipeline
+from nprcli.mesh.shapes import as_mesh, icosphere, torus
+
+SIZE = 1000
+
+
+@dataclass
+class Row:
+    knob: str
+    setting: str
+    error: float
+    error_unit: str
+    seconds: float
+    scene: str = ""
+    length_ratio: float = float("nan")
+    rays: int = 0
+
+
+# --- ground truth ------------------------------------------------------------------------
+def sphere_scene(sub: int):
+    cam = Camera([0.0, 0.0, 4.0], [0, 0, 0], [0, 1, 0], SIZE, SIZE, 30.0)
+    radius_px = 0.5 * SIZE * np.tan(np.arcsin(0.25)) / np.tan(np.radians(15))
+    t = np.linspace(0, 2 * np.pi, 4000, endpoint=False)
+    truth = [np.stack([SIZE / 2 + radius_px * np.cos(t), SIZE / 2 + radius_px * np.sin(t)], 1)]
+    return as_mesh(icosphere(sub)), cam, truth
+
+
+TORUS_VIEW = np.array([0.0, -np.cos(np.radians(35)), -np.sin(np.radians(35))])  # forward direction
+
+
+def torus_scene(n_major: int, major=1.0, minor=0.4):
+    fwd = TORUS_VIEW / np.linalg.norm(TORUS_VIEW)
+    cam = Camera(-3 * fwd, [0, 0, 0], [0, 0, 1], SIZE, SIZE, 30.0, ortho=True, ortho_height=3.2)
+    u = np.linspace(0, 2 * np.pi, 4000, endpoint=False)
+    w = -fwd  # toward the viewer; contour where n·w = 0
+    truth = []
+    base = np.arctan2(-(np.cos(u) * w[0] + np.sin(u) * w[1]), w[2])
+    for k in (0, 1):
+        v = base + k * np.pi
+        p = np.stack([(major + minor * np.cos(v)) * np.cos(u), (major + minor * np.cos(v)) * np.sin(u),
+                      minor * np.sin(v)], 1)
+        truth.append(cam.project(p)[0])
+    return as_mesh(torus(major, minor, n_major, max(6, n_major // 2))), cam, truth
+
+
+def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(P,) distance from each point to the nearest of segments a→b (S, 2), chunked."""
+    out = np.full(len(p), np.inf)
+    ab = b - a
+    ll = np.maximum((ab * ab).sum(1), 1e-300)
+    for s in range(0, len(p), 512):
+        q = p[s:s + 512, None, :]
+        t = np.clip(((q - a) * ab).sum(-1) / ll, 0, 1)
+        d = np.linalg.norm(q - (a + t[..., None] * ab), axis=-1)
+        out[s:s + 512] = d.min(axis=1)
+    return out
+
+
+def hausdorff(drawn: list[np.ndarray], truth: list[np.ndarray], closed_truth=True) -> float:
+    """Symmetric Hausdorff distance (px) between drawn polylines and closed truth polylines."""
+    da = np.concatenate([d[:-1] for d in drawn if len(d) > 1])
+    db = np.concatenate([d[1:] for d in drawn if len(d) > 1])
+    ta = np.concatenate([t for t in truth])
+    tb = np.concatenate([np.roll(t, -1, axis=0) for t in truth])
+    samples = np.concatenate([da, 0.5 * (da + db)])
+    to_truth = _point_segment_distance(samples, ta, tb).max()
+    to_drawn = _point_segment_distance(ta, da, db).max()
+    return float(max(to_truth, to_drawn))
+
+
+def _length(lines: list[np.ndarray], closed: bool) -> float:
+    total = 0.0
+    for l in lines:
+        seg = np.diff(np.vstack([l, l[:1]]) if closed else l, axis=0)
+        total += float(np.hypot(seg[:, 0], seg[:, 1]).sum())
+    return total
+
+
+def _time(fn, repeat: int):
+    best, out = float("inf"), None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+# --- knobs -------------------------------------------------------------------------------
+def contour_method(quick: bool) -> list[Row]:
+    rows = []
+    subs = (1, 2, 3) if quick else (1, 2, 3, 4, 5)
+    tors = (16, 32, 64) if quick else (16, 32, 64, 128)
+    tols = (0.25, 0.05) if quick else (0.5, 0.25, 0.1, 0.05, 0.02)
+    scenes = [("sphere", f"icosphere{s}", lambda s=s: sphere_scene(s)) for s in subs]
+    scenes += [("torus", f"torus{n}", lambda n=n: torus_scene(n)) for n in tors]
+    for scene, res, make in scenes:
+        mesh, cam, truth = make()
+        true_len = _length(truth, closed=True)
+        # the shapes are smooth: no edge of even the coarsest mesh is a crease (crease_angle 90)
+        common = dict(hidden_needed=True, crease_angle=90.0)
+        methods = [("mesh-silhouette", Features(types=("silhouette",), silhouette=True, **common), "silhouette")]
+        methods.append(("interpolated", Features(types=("contour",), **common), "contour"))
+        for tol in tols:
+            methods.append((f"refined-{tol}px", Features(types=("contour",), refine_tolerance=tol, **common), "contour"))
+        for name, feats, kind in methods:
+            def run():
+                p = Pipeline(mesh, cam, feats)
+                return p.chains, p
+            secs, (pl, p) = _time(run, 1 if quick else 3)
+            xy, _ = cam.project(pl.points)
+            from nprcli.lines.features import TYPE_CODE
+            lines = [xy[a:b] for a, b, k in zip(pl.offsets[:-1], pl.offsets[1:], pl.kind)
+                     if k == TYPE_CODE[kind]]  # only the method measured (not occluder-only chains)
+            err = hausdorff(lines, truth)
+            ratio = _length(lines, closed=False) / true_len
+            rows.append(Row("contour_method", f"{name}@{res}", err, "px_hausdorff", secs, scene, ratio))
+    return rows
+
+
+def visibility_method(quick: bool) -> list[Row]:
+    """One ray per elementary segment vs fixed-step chop-and-cast (ln), against a dense chop."""
+    from nprcli.lines.features import TYPE_CODE
+    from nprcli.visibility.raycast import RayCaster
+    from nprcli.visibility.elementary import _qi_on_pieces
+
+    rows = []
+    mesh, cam, _ = torus_scene(64)
+    # a second object in front: a sphere partly covering the torus
+    v2, f2 = icosphere(3, 0.45, (0.6, -0.9, 0.35))
+    v1, f1 = torus(1.0, 0.4, 64, 32)
+    mesh = as_mesh((v1, f1), (v2, f2))
+    feats = Features(types=("contour", "boundary", "crease"), hidden_needed=True)
+    base = Pipeline(mesh, cam, feats)
+    proj, seg = base.projected, base.segments
+    caster = RayCaster(mesh)
+    base.caster = caster
+    start, chain, local = proj.piece_arrays()
+    a, b = proj.xy[start], proj.xy[start + 1]
+    plen = np.hypot(*(b - a).T)
+
+    def chop(step):
+        """Sample positions (piece, t, weight) every ``step`` px along every piece."""
+        n = np.maximum(1, np.ceil(plen / step).astype(int))
+        piece = np.repeat(np.arange(len(plen)), n)
+        k = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
+        t = (k + 0.5) / n[piece]
+        w = plen[piece] / n[piece]
+        return piece, t, w
+
+    def cast(piece, t):
+        return _qi_on_pieces(proj, seg, piece, t, caster, cam) > 0
+
+    drawn = np.isin(proj.lines.kind[chain], [TYPE_CODE[k] for k in feats.types])
+    ref_piece, ref_t, ref_w = chop(0.05)
+    keep = drawn[ref_piece]
+    ref_piece, ref_t, ref_w = ref_piece[keep], ref_t[keep], ref_w[keep]
+    ref = cast(ref_piece, ref_t)
+    total = ref_w.sum()
+
+    def ours():
+        el = Pipeline(mesh, cam, feats)
+        el.caster = caster
+        el.projected  # not part of the visibility cost
+        before = caster.rays_cast
+        t0 = time.perf_counter()
+        qi = el.visibility
+        return el, qi, time.perf_counter() - t0, caster.rays_cast - before
+
+    _, (p2, qi, secs, n_rays) = _time(ours, 1 if quick else 3)
+    el = p2.elementary
+    # label every reference sample by the elementary segment containing it
+    po = proj.lines.piece_offsets()
+    u = (ref_piece - po[chain[ref_piece]]) + ref_t
+    key = chain[ref_piece] * 1e7 + u
+    ekey0 = el.chain * 1e7 + el.u0
+    idx = np.clip(np.searchsorted(ekey0, key, side="right") - 1, 0, len(ekey0) - 1)
+    mine = qi[idx] > 0
+    err = float(ref_w[mine != ref].sum() / total)
+    rows.append(Row("visibility", "elementary-segments", err, "mislabelled_length_fraction", secs,
+                    "torus+sphere", rays=n_rays))
+    plen = np.where(drawn, plen, 0.0)  # chop only the drawn curves
+    for step in ((8, 2, 0.5) if quick else (16, 8, 4, 2, 1, 0.5)):
+        piece, t, w = chop(step)
+        keep = drawn[piece]
+        piece, t, w = piece[keep], t[keep], w[keep]
+
+        def run():
+            return cast(piece, t)
+        secs, lab = _time(run, 1 if quick else 3)
+        # map each reference sample to the chop sample covering it
+        nper = np.maximum(1, np.ceil(plen / step).astype(int))
+        off = np.concatenate([[0], np.cumsum(nper)[:-1]])
+        k = np.minimum((ref_t * nper[ref_piece]).astype(int), nper[ref_piece] - 1)
+        full = np.zeros(int(nper.sum()), bool)
+        full[(off[piece] + np.minimum((t * nper[piece]).astype(int), nper[piece] - 1))] = lab
+        theirs = full[off[ref_piece] + k]
+        err = float(ref_w[theirs != ref].sum() / total)
+        rows.append(Row("visibility", f"chop-{step}px", err, "mislabelled_length_fraction", secs,
+                        "torus+sphere", rays=len(piece)))
+    return rows
+
+
+def two_sphere_truth(n: int = 200000) -> float:
+    """Hidden fraction of sphere A's contour (unit circle, orthographic along -z) behind sphere B
+    (centre (1.2, 0, 1.5), radius 0.8): the arc inside B's image disc."""
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    return float(np.mean(np.hypot(np.cos(t) - 1.2, np.sin(t)) < 0.8))
+
+
+def two_sphere_scene(sub: int):
+    mesh = as_mesh(icosphere(sub), icosphere(sub, 0.8, (1.2, 0.0, 1.5)))
+    cam = Camera([0.0, 0.0, 10.0], [0, 0, 0], [0, 1, 0], SIZE, SIZE, 30.0, ortho=True, ortho_height=4.5)
+    return mesh, cam
+
+
+def self_radius_knob(quick: bool) -> list[Row]:
+    """The grazing-ray neighbourhood: too small wrongly hides a convex sphere's contour, too
+    large lets real occluders through. Error: the hidden-length fraction of sphere A's contour
+    minus the analytic one (two spheres), plus the wrongly hidden fraction of a lone sphere
+    seen from close by (coarse mesh, refined)."""
+    from nprcli.visibility import elementary as vis
+
+    rows = []
+    saved = vis.SELF_RADIUS_EDGES
+    truth = two_sphere_truth()
+    for radius in (0.0, 1.0, 2.0, 4.0, 8.0, 16.0):
+        vis.SELF_RADIUS_EDGES = radius
+        try:
+            mesh, cam = two_sphere_scene(3)
+            lone = as_mesh(icosphere(1))
+            near_cam = Camera([1.2, 0.7, 1.5], [0, 0, 0], [0, 1, 0], SIZE, SIZE, 60.0)
+
+            def run():
+                a = Pipeline(mesh, cam, Features(types=("contour",), hidden_needed=True, crease_angle=90.0,
+                                                 refine_tolerance=0.1)).strokes
+                b = Pipeline(lone, near_cam, Features(types=("contour",), hidden_needed=True, crease_angle=90.0,
+                                                      refine_tolerance=0.02)).strokes
+                return a, b
+            secs, (two, one) = _time(run, 1)
+            a_strokes = [s for s in two if s.obj == 0]
+            frac = sum(s.length() for s in a_strokes if s.qi > 0) / max(sum(s.length() for s in a_strokes), 1e-9)
+            wrong = sum(s.length() for s in one if s.qi > 0) / max(sum(s.length() for s in one), 1e-9)
+            rows.append(Row("self_radius", f"{radius}edges", abs(frac - truth) + wrong,
+                            "hidden_fraction_error", secs, "two spheres + lone sphere"))
+        finally:
+            vis.SELF_RADIUS_EDGES = saved
+    return rows
+
+
+def simplify_knob(quick: bool) -> list[Row]:
+    from nprcli.style.shading import simplify
+
+    rows = []
+    mesh, cam, truth = sphere_scene(5)
+    p = Pipeline(mesh, cam, Features(types=("contour",), refine_tolerance=0.05))
+    lines = [s.xy for s in p.strokes]
+    for tol in (0.0, 0.05, 0.1, 0.25, 0.5, 1.0, 2.0):
+        secs, kept = _time(lambda: [l[simplify(l, tol)] for l in lines], 3)
+        err = hausdorff(kept, truth)
+        n = sum(len(k) for k in kept)
+        rows.append(Row("simplify", f"{tol}px ({n} points)", err, "px_hausdorff", secs, "sphere"))
+    return rows
+
+
+KNOBS = {"contour_method": contour_method, "visibility": visibility_method,
+         "self_radius": self_radius_knob, "simplify": simplify_knob}
+
+
+def _fast_knobs():
+    from nprcli.bench.accuracy_fast import FAST_KNOBS  # imports Row from here: registered after it exists
+    KNOBS.update(FAST_KNOBS)
+
+
+_fast_knobs()
+
+
+def run_all(quick: bool, knobs=None) -> list[Row]:
+    rows = []
+    for name, fn in KNOBS.items():
+        if knobs and name not in knobs:
+            continue
+        rows += fn(quick)
+    return rows
+
+
+def read_csv(path) -> list[Row]:
+    """Rows back from accuracy.csv (to re-plot without re-measuring)."""
+    with open(path, newline="") as fh:
+        return [Row(r["knob"], r["setting"], float(r["error"]), r["error_unit"], float(r["seconds"]),
+                    r["scene"], float(r["length_ratio"]), int(r["rays"])) for r in csv.DictReader(fh)]
+
+
+def write_csv(rows: list[Row], path) -> None:
+    import io
+
+    from nprcli.output.atomic import write_atomic
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["knob", "setting", "error", "error_unit", "seconds", "scene", "length_ratio", "rays"])
+    for r in rows:
+        w.writerow([r.knob, r.setting, f"{r.error:.6g}", r.error_unit, f"{r.seconds:.6f}", r.scene,
+                    f"{r.length_ratio:.6g}", r.rays])
+    write_atomic(path, buf.getvalue().encode())
+
+
+def write_plot(rows: list[Row], path) -> None:
+    """accuracy.png: error against time, one panel per knob (contours split by scene)."""
+    import io
+
+    from nprcli.output.atomic import write_atomic
+    from nprcli.bench.plot import grid_plot
+
+    def series_of(sel, label_of):
+        out: dict = {}
+        for r in sel:
+            x, y = out.setdefault(label_of(r), ([], []))
+            x.append(max(r.seconds, 1e-6))
+            y.append(max(r.error, 1e-6))
+        return out
+
+    panels = []
+    for scene in ("sphere", "torus"):
+        sel = [r for r in rows if r.knob == "contour_method" and r.scene == scene]
+        if sel:
+            panels.append((f"contour method on the {scene} (points: mesh resolutions)", "seconds",
+                           "Hausdorff px", series_of(sel, lambda r: r.setting.split("@")[0])))
+    groups = {}
+    for r in rows:
+        if r.knob != "contour_method":
+            groups.setdefault(r.knob, []).append(r)
+    import re
+
+    def method_of(r: Row) -> str:
+        """The method a setting belongs to: its name without the number swept."""
+        if r.setting.startswith("chop"):
+            return "chop-and-cast (ln)"
+        name = re.sub(r"-?[0-9.]+(px|edges)?$", "", re.split(r"[@ (]", r.setting)[0])
+        return name or r.knob
+
+    for knob, sel in groups.items():
+        panels.append((knob, "seconds", sel[0].error_unit, series_of(sel, method_of)))
+    img = grid_plot(panels)
+    buf = io.BytesIO()
+    img.save(buf, format="PNG")
+    write_atomic(path, buf.getvalue())

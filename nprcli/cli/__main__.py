@@ -1,0 +1,3 @@
+from nprcli.cli.app import main
+
+main()

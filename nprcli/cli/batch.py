@@ -1,0 +1,98 @@
+"""``npr batch``: render many models with one style into one folder (see docs/batch.md).
+
+Registered on the main group in ``nprcli.cli.app``. The command handles its own
+:class:`NprError` (one ``npr: error:`` line, exit 2).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import click
+
+from nprcli.cli.options import floats as _floats, lines as _lines, size as _size
+from nprcli.errors import NprError
+
+
+@click.command()
+@click.argument("inputs", nargs=-1, required=True)
+@click.option("--style", default=None, help="Bundled style name or a style YAML file (see 'npr style list').")
+@click.option("--out-dir", "-d", "out_dir", required=True, help="Folder for the outputs (created if missing).")
+@click.option("--format", "formats", default="svg", show_default=True,
+              help="Comma list of output formats: svg, png, json.")
+@click.option("--name", "template", default="{stem}-{style}", show_default=True,
+              help="Output name template, without extension. Fields: {stem} {style} {frame} {parent} {index}.")
+@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
+              help="Parallel worker processes (default: the usable cores).")
+@click.option("--manifest", default=None, help="Write one JSON line per input to this .jsonl file.")
+@click.option("--skip-existing", is_flag=True, help="Skip inputs whose outputs all exist.")
+@click.option("--shard", default=None, help="I/N: take only every N-th input, starting at the I-th (1-based).")
+@click.option("--progress/--no-progress", default=None,
+              help="Progress line on stderr (default: only when stderr is a terminal).")
+@click.option("--scheduler", default=None, help="Dask scheduler ADDRESS: run the batch on that cluster.")
+@click.option("--seed", type=click.IntRange(min=0), default=None, help="Random seed for jitter (default 0).")
+@click.option("--view", callback=_floats(2), help="AZ,EL in degrees: orbit about each model's centre.")
+@click.option("--up", callback=_floats(3), default="0,1,0", show_default=True, help="Up vector X,Y,Z.")
+@click.option("--fov", type=click.FloatRange(0.01, 179), default=30.0, show_default=True, help="Vertical field of view, degrees.")
+@click.option("--ortho", is_flag=True, help="Orthographic camera.")
+@click.option("--size", callback=_size, help="Image size WxH in pixels (default 1024x1024).")
+@click.option("--margin", type=click.FloatRange(0, 0.45), default=None, help="Margin as a fraction of the image (default 0.05).")
+@click.option("--lines", callback=_lines, help="Comma list of line types, e.g. contour,crease (overrides the style).")
+@click.option("--hidden", is_flag=True, help="Also draw hidden lines (grey, dashed, own layer).")
+def batch(inputs, style, out_dir, formats, template, jobs, manifest, skip_existing, shard, progress,
+          scheduler, seed, view, up, fov, ortho, size, margin, lines, hidden):
+    """Render every model in INPUTS (files, folders, globs) with one style into OUT_DIR.
+
+    Folders are searched recursively for .obj .off .ply .stl .glb .gltf files; globs are
+    expanded with ** support (quote them). Output names are checked for collisions before
+    any work starts. A model that fails does not stop the batch; the exit code is 0 when
+    every input rendered or was skipped, 3 when any failed, 2 for usage errors.
+    """
+    try:
+        code = _run(inputs, style, out_dir, formats, template, jobs, manifest, skip_existing, shard,
+                    progress, scheduler, seed, view, up, fov, ortho, size, margin, lines, hidden)
+    except NprError as exc:
+        click.echo(f"npr: error: {exc}", err=True)
+        sys.exit(exc.exit_code)
+    sys.exit(code)
+
+
+def _run(inputs, style, out_dir, formats, template, jobs, manifest, skip_existing, shard, progress,
+         scheduler, seed, view, up, fov, ortho, size, margin, lines, hidden) -> int:
+    from nprcli import batch as b
+    from nprcli.style.schema import load_style
+
+    st = load_style(style)
+    fmts = b.parse_formats(formats)
+    shard_spec = b.parse_shard(shard)
+    paths = b.expand_inputs(inputs)
+    all_jobs = b.plan(paths, out_dir, template, st.name, fmts)   # collisions over ALL inputs
+    todo = b.take_shard(all_jobs, shard_spec)
+    if manifest:
+        b.check_manifest_dest(manifest)
+    if os.path.exists(out_dir) and not os.path.isdir(out_dir):
+        raise NprError(f"--out-dir {out_dir}: exists and is not a folder")
+    try:
+        os.makedirs(out_dir, exist_ok=True)
+    except OSError as exc:
+        raise NprError(f"--out-dir {out_dir}: cannot create folder ({exc.strerror})") from None
+
+    opt = b.BatchOptions(style=st, camera={"view": view, "up": up, "fov": fov, "ortho": ortho,
+                                           "margin": margin},
+                         size=size, lines=lines, hidden=hidden, seed=seed,
+                         jobs=jobs or b.default_jobs(), skip_existing=skip_existing,
+                         scheduler=scheduler)
+    show = sys.stderr.isatty() if progress is None else progress
+    bar = b.Progress(sys.stderr, enabled=show)
+    try:
+        records = b.run_batch(todo, opt, on_result=bar)
+    finally:
+        bar.close()
+    if manifest:
+        b.write_manifest(manifest, records)
+    head, failures = b.summary(records)
+    click.echo(head, err=True)
+    for err in failures:
+        click.echo(f"  failed: {err}", err=True)
+    return b.exit_code(records)

@@ -1,0 +1,140 @@
+"""``npr edges IMAGE -o OUT``: the plain image-space edge detector (Sobel + threshold, thinned
+and traced to sub-pixel polylines) on any image file. PNG: the edge image (white edge pixels
+on black, or black on white with --invert); SVG: the traced polylines; JSON: the polylines as
+strokes of type ``image-edge``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+from nprcli.cli.options import ReportingCommand, format_of
+from nprcli.errors import NprError
+
+FORMATS = ("png", "svg", "json")
+
+
+_Command = ReportingCommand
+
+
+def load_image(path: str):
+    """(H, W) or (H, W, C) uint8/uint16 array of an image file; NprError naming the file."""
+    import numpy as np
+    from PIL import Image, UnidentifiedImageError
+
+    p = Path(path)
+    if not p.exists():
+        raise NprError(f"{path}: no such file")
+    if p.is_dir():
+        raise NprError(f"{path}: is a directory, not an image")
+    try:
+        with Image.open(p) as im:
+            im.load()
+            if im.mode in ("P", "PA", "1", "CMYK", "YCbCr", "LAB", "HSV", "LA"):
+                im = im.convert("RGBA" if "A" in im.mode or "transparency" in im.info else "RGB")
+            elif im.mode in ("I", "F"):
+                a = np.asarray(im, np.float64)
+                lo, hi = float(a.min()), float(a.max())
+                return (a - lo) / (hi - lo) if hi > lo else np.zeros_like(a)
+            elif im.mode == "I;16":
+                return np.asarray(im, np.uint16)
+            return np.asarray(im)
+    except UnidentifiedImageError:
+        raise NprError(f"{path}: not an image file Pillow can read") from None
+    except (OSError, ValueError) as exc:
+        raise NprError(f"{path}: cannot read image ({exc})") from None
+
+
+def edges_svg(lines, width: int, height: int, stroke_width: float = 1.0) -> str:
+    from nprcli.marks.outline import fmt_num
+
+    out = ['<?xml version="1.0" encoding="UTF-8"?>',
+           f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
+           f'viewBox="0 0 {width} {height}">',
+           f'<g fill="none" stroke="#000000" stroke-width="{fmt_num(stroke_width)}" '
+           'stroke-linecap="round" stroke-linejoin="round">']
+    for l in lines:
+        pts = " ".join(f"{fmt_num(x)},{fmt_num(y)}" for x, y in l)
+        closed = len(l) > 3 and abs(l[0][0] - l[-1][0]) < 1e-9 and abs(l[0][1] - l[-1][1]) < 1e-9
+        if closed:
+            pts = " ".join(f"{fmt_num(x)},{fmt_num(y)}" for x, y in l[:-1])
+            out.append(f'<polygon points="{pts}"/>')
+        else:
+            out.append(f'<polyline points="{pts}"/>')
+    out += ["</g>", "</svg>"]
+    return "\n".join(out) + "\n"
+
+
+def edges_json(lines, width: int, height: int, meta: dict) -> str:
+    """The drawing JSON layout (``npr render``): strokes of type image-edge, qi 0."""
+    import numpy as np
+
+    strokes = []
+    for l in lines:
+        closed = bool(len(l) > 3 and np.allclose(l[0], l[-1]))
+        pts = np.round(np.asarray(l, np.float64), 4)
+        pts[pts == 0] = 0.0
+        strokes.append({"type": "image-edge", "qi": 0, "closed": closed, "points": pts.tolist()})
+    return json.dumps({"width": width, "height": height, "meta": meta, "strokes": strokes},
+                      separators=(",", ":")) + "\n"
+
+
+def edges_png(edge_img, invert: bool) -> bytes:
+    import io
+
+    from PIL import Image
+
+    img = 255 - edge_img if invert else edge_img
+    buf = io.BytesIO()
+    Image.fromarray(img, "L").save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def run_edges(image: str, outputs: list[tuple[str, str]], threshold: float, sigma: float,
+              invert: bool = False, min_points: int = 3) -> dict:
+    """Detect, trace and write every output atomically. Returns counts."""
+    from nprcli import __version__
+    from nprcli.output.atomic import write_atomic
+    from nprcli.lines.image_edges import detect_edges
+
+    arr = load_image(image)
+    if arr.ndim < 2 or arr.shape[0] < 2 or arr.shape[1] < 2:
+        raise NprError(f"{image}: image too small ({'x'.join(map(str, arr.shape[:2][::-1]))} pixels)")
+    edge_img, lines = detect_edges(arr, threshold, sigma, min_points)
+    h, w = edge_img.shape
+    meta = {"generator": f"npr {__version__}", "image": Path(image).name, "threshold": threshold,
+            "sigma": sigma}
+    for path, fmt in outputs:
+        if fmt == "png":
+            data = edges_png(edge_img, invert)
+        elif fmt == "svg":
+            data = edges_svg(lines, w, h).encode()
+        else:
+            data = edges_json(lines, w, h, meta).encode()
+        write_atomic(path, data)
+    return {"edge_pixels": int((edge_img > 0).sum()), "polylines": len(lines)}
+
+
+@click.command("edges", cls=_Command)
+@click.argument("image")
+@click.option("-o", "--output", "outputs", multiple=True, required=True,
+              help="Output file (.png edge image, .svg or .json polylines); repeat for several.")
+@click.option("--format", "fmt", type=click.Choice(FORMATS), help="Output format (default: from the extension).")
+@click.option("--threshold", type=click.FloatRange(min=0, min_open=True), default=0.1, show_default=True,
+              help="Gradient magnitude (intensity step, 0..1) that makes an edge.")
+@click.option("--sigma", type=click.FloatRange(min=0), default=1.0, show_default=True,
+              help="Gaussian smoothing before the Sobel filter, pixels (0 = none).")
+@click.option("--invert", is_flag=True, help="PNG: black edges on white instead of white on black.")
+@click.option("--min-points", type=click.IntRange(min=2), default=3, show_default=True,
+              help="Drop traced polylines of fewer edge pixels.")
+def edges(image, outputs, fmt, threshold, sigma, invert, min_points):
+    """Detect edges in IMAGE (PNG, JPEG, ...): Sobel gradient + threshold, thinned by
+    non-maximum suppression and traced into sub-pixel polylines (y down, pixel centres at +0.5)."""
+    outs = [(o, format_of(o, fmt, FORMATS)) for o in outputs]
+    run_edges(image, outs, threshold, sigma, invert, min_points)
+
+
+if __name__ == "__main__":
+    edges()

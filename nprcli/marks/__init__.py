@@ -1,0 +1,1 @@
+"""Marks: stroke outlines, textured strip meshes, stroke textures, turning-angle shapes."""

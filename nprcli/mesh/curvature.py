@@ -1,0 +1,300 @@
+"""Per-vertex curvature tensors and their derivatives (Rusinkiewicz 2004, "Estimating curvatures
+and their derivatives on triangle meshes").
+
+Each face fits its second fundamental form II = [[e, f], [f, g]] by least squares to the
+differences of its corner normals along its three edges (dn = II de); the face tensors are then
+rotated into each vertex's tangent frame and averaged with Voronoi corner-area weights. The
+derivative tensor C = grad II (4 numbers: C111, C112, C122, C222 in the principal frame) is
+fitted the same way, from the differences of the vertex tensors along the edges.
+
+Sign convention: II = dn/dx with the mesh's outward normals, so a convex bump (a sphere) has
+positive curvature and a saddle has k1 > 0 > k2.
+
+Everything is vectorized over faces / corners (numpy only): ~0.2 s for 100k faces.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from nprcli.mesh.mesh import Mesh, scatter_add
+
+MAX_SMOOTH_ITERATIONS = 200
+LINE_SMOOTH = 0.015  # normal smoothing (fraction of the diagonal) for suggestive contours and ridges
+NEXT = np.array([1, 2, 0])
+PREV = np.array([2, 0, 1])
+
+
+@dataclass
+class Curvature:
+    """Per-vertex curvature. k1 >= k2 (V,) principal curvatures; d1, d2 (V, 3) unit principal
+    directions (d2 = normal x d1); normal (V, 3) the frame normal; dcurv (V, 4) the derivative
+    tensor C in the (d1, d2) frame: [C111, C112, C122, C222], so D_d1 k1 = dcurv[:, 0] and
+    D_d2 k2 = dcurv[:, 3]; area (V,) Voronoi area (0 for unused vertices)."""
+
+    k1: np.ndarray
+    k2: np.ndarray
+    d1: np.ndarray
+    d2: np.ndarray
+    normal: np.ndarray
+    dcurv: np.ndarray
+    area: np.ndarray
+
+    @property
+    def gaussian(self) -> np.ndarray:
+        return self.k1 * self.k2
+
+    @property
+    def mean(self) -> np.ndarray:
+        return 0.5 * (self.k1 + self.k2)
+
+    def typical(self) -> float:
+        """The mesh's typical curvature: area-weighted median of max(|k1|, |k2|). A scale for
+        thresholds (1/r on a sphere of radius r); never zero."""
+        k = np.maximum(np.abs(self.k1), np.abs(self.k2))
+        ok = (self.area > 0) & np.isfinite(k)
+        if not ok.any():
+            return 1.0
+        k, w = k[ok], self.area[ok]
+        order = np.argsort(k)
+        cw = np.cumsum(w[order])
+        med = float(k[order][np.searchsorted(cw, 0.5 * cw[-1])])
+        if med > 0:
+            return med
+        pos = k[k > 0]
+        return float(np.median(pos)) if len(pos) else 1.0
+
+
+def _dot(a, b):
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def _cross(a, b):
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
+def _unit(v):
+    n = np.sqrt(_dot(v, v))
+    return v / np.where(n > 0, n, 1.0)[..., None]
+
+
+def corner_areas(mesh: Mesh) -> np.ndarray:
+    """(F, 3) Voronoi area of each face corner (Meyer et al. 2003, as in trimesh2): the
+    circumcentric split for acute triangles, half / quarter splits for obtuse ones."""
+    x = mesh.vertices[mesh.faces]
+    e = np.stack([x[:, 2] - x[:, 1], x[:, 0] - x[:, 2], x[:, 1] - x[:, 0]], axis=1)  # edge j opposite corner j
+    area = mesh.face_areas
+    l2 = _dot(e, e)
+    bcw = l2 * (l2[:, [1, 2, 0]] + l2[:, [2, 0, 1]] - l2)  # barycentric weights of the circumcentre
+    out = np.zeros_like(l2)
+    acute = (bcw > 0).all(axis=1)
+    s = 0.5 * area / np.where(acute, bcw.sum(1), 1.0)
+    out[acute] = (s[:, None] * (bcw[:, [1, 2, 0]] + bcw[:, [2, 0, 1]]))[acute]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for j in range(3):  # obtuse at corner j: the two other corners get their quarter, j the rest
+            m = (~acute) & (bcw[:, j] <= 0) & (bcw[:, :j] > 0).all(axis=1)
+            if not m.any():
+                continue
+            a, b = NEXT[j], PREV[j]
+            ca = -0.25 * l2[m, b] * area[m] / _dot(e[m, j], e[m, b])
+            cb = -0.25 * l2[m, a] * area[m] / _dot(e[m, j], e[m, a])
+            out[m, a], out[m, b] = ca, cb
+            out[m, j] = area[m] - ca - cb
+    out[~np.isfinite(out)] = 0.0
+    out[area <= mesh.area_epsilon] = 0.0
+    return out
+
+
+def _rotate_frame(u, v, n_new):
+    """Rotate the frames (u, v) about u x v so that their normal becomes n_new (trimesh2's
+    rot_coord_sys)."""
+    n_old = _cross(u, v)
+    nd = _dot(n_old, n_new)
+    flip = nd <= -1.0 + 1e-12
+    perp = n_new - nd[..., None] * n_old
+    dperp = (n_old + n_new) / np.where(flip, 1.0, 1.0 + nd)[..., None]
+    ru = u - dperp * _dot(u, perp)[..., None]
+    rv = v - dperp * _dot(v, perp)[..., None]
+    ru = np.where(flip[..., None], -u, ru)
+    rv = np.where(flip[..., None], -v, rv)
+    return ru, rv
+
+
+def _project_II(ku, kuv, kv, r):
+    u1, v1, u2, v2 = r
+    nku = ku * u1 * u1 + 2 * kuv * u1 * v1 + kv * v1 * v1
+    nkuv = ku * u1 * u2 + kuv * (u1 * v2 + u2 * v1) + kv * v1 * v2
+    nkv = ku * u2 * u2 + 2 * kuv * u2 * v2 + kv * v2 * v2
+    return nku, nkuv, nkv
+
+
+def _project_C(c, r):
+    u1, v1, u2, v2 = r
+    a, b, cc, d = c[..., 0], c[..., 1], c[..., 2], c[..., 3]
+    uu1, vv1, uu2, vv2 = u1 * u1, v1 * v1, u2 * u2, v2 * v2
+    n0 = u1 * (a * uu1 + 3 * b * u1 * v1 + 3 * cc * vv1) + d * v1 * vv1
+    n1 = (a * uu1 * u2 + b * (uu1 * v2 + 2 * u2 * u1 * v1)
+          + cc * (u2 * vv1 + 2 * u1 * v1 * v2) + d * vv1 * v2)
+    n2 = (a * u1 * uu2 + b * (uu2 * v1 + 2 * u1 * u2 * v2)
+          + cc * (u1 * vv2 + 2 * u2 * v1 * v2) + d * v1 * vv2)
+    n3 = u2 * (a * uu2 + 3 * b * u2 * v2 + 3 * cc * vv2) + d * v2 * vv2
+    return np.stack([n0, n1, n2, n3], axis=-1)
+
+
+def _tridiag(diag: list, off: np.ndarray, rhs: list, ok: np.ndarray) -> list:
+    """Solve symmetric tridiagonal systems (one per row) with constant off-diagonal ``off``
+    (Thomas algorithm, vectorized); rows not ``ok`` give zeros."""
+    n = len(diag)
+    cp, rp = [None] * n, [None] * n
+    with np.errstate(divide="ignore", invalid="ignore"):
+        den = diag[0]
+        for i in range(n):
+            if i:
+                den = diag[i] - off * cp[i - 1]
+            good = den > 0
+            ok = ok & good
+            inv = 1.0 / np.where(good, den, 1.0)
+            cp[i] = off * inv
+            rp[i] = (rhs[i] - (off * rp[i - 1] if i else 0.0)) * inv
+    x = [None] * n
+    x[n - 1] = rp[n - 1]
+    for i in range(n - 2, -1, -1):
+        x[i] = rp[i] - cp[i] * x[i + 1]
+    return [np.where(ok & np.isfinite(xi), xi, 0.0) for xi in x]
+
+
+def smoothing_iterations(mesh: Mesh, sigma: float) -> int:
+    """One-ring averaging rounds whose spread is about ``sigma`` (a fraction of the diagonal):
+    n rounds spread a value over sigma ~ l sqrt(3 n / 7), l the mean edge length."""
+    if sigma <= 0 or len(mesh.edges) == 0:
+        return 0
+    e = mesh.vertices[mesh.edges]
+    l = float(np.sqrt(((e[:, 1] - e[:, 0]) ** 2).sum(1)).mean())
+    if l <= 0:
+        return 0
+    return int(min(MAX_SMOOTH_ITERATIONS, np.ceil(7.0 / 3.0 * (sigma * mesh.diagonal / l) ** 2)))
+
+
+def vertex_curvatures(mesh: Mesh, corner_normals: np.ndarray | None = None,
+                      smooth: float = 0.0) -> Curvature:
+    """Principal curvatures, directions and the derivative tensor at every vertex.
+
+    corner_normals (F, 3, 3): the normals whose differences define II (default: smooth
+    area-weighted vertex normals); pass crease-split normals so a crease does not read as a huge
+    curvature. ``smooth`` > 0 first smooths the normals over about that fraction of the bounding
+    diagonal (repeated one-ring averaging; for noisy scans, ~0.005).
+    """
+    f = mesh.faces
+    nv, nf = len(mesh.vertices), len(f)
+    if corner_normals is None:
+        corner_normals = mesh.corner_normals()
+    N = np.asarray(corner_normals, np.float64)
+    rounds = smoothing_iterations(mesh, smooth)
+    if rounds > 0:
+        N = _smooth_corner_normals(mesh, N, rounds)
+    x = mesh.vertices[f]
+    ca = corner_areas(mesh)                                    # (F, 3)
+    flat_v = f.reshape(-1)
+    point_area = np.bincount(flat_v, weights=ca.reshape(-1), minlength=nv)
+    wgt = ca / np.where(point_area > 0, point_area, 1.0)[f]    # (F, 3) corner weights
+
+    # vertex frame: normal = corner-area weighted corner normals; any tangent
+    nrm = scatter_add(flat_v, (N * ca[..., None]).reshape(-1, 3), nv)
+    fallback = scatter_add(flat_v, N.reshape(-1, 3), nv)
+    nrm = np.where((_dot(nrm, nrm) > 0)[:, None], nrm, fallback)
+    nrm = _unit(nrm)
+    nrm[_dot(nrm, nrm) == 0] = (0.0, 0.0, 1.0)
+    axis = np.zeros_like(nrm)
+    axis[np.arange(nv), np.argmin(np.abs(nrm), axis=1)] = 1.0
+    pu = _unit(_cross(axis, nrm))
+    pv = _cross(nrm, pu)
+
+    # face frames (t, b) and edge coordinates
+    e = np.stack([x[:, 2] - x[:, 1], x[:, 0] - x[:, 2], x[:, 1] - x[:, 0]], axis=1)  # (F, 3, 3)
+    t = _unit(e[:, 0])
+    fn = _unit(_cross(e[:, 0], e[:, 1]))
+    b = _cross(fn, t)
+    eu, ev = _dot(e, t[:, None]), _dot(e, b[:, None])          # (F, 3)
+    ok = (mesh.face_areas > mesh.area_epsilon) & np.isfinite(eu).all(1) & np.isfinite(ev).all(1)
+    uu, uv, vv = (eu * eu).sum(1), (eu * ev).sum(1), (ev * ev).sum(1)
+
+    # II per face from normal differences: tridiagonal normal equations
+    dn = N[:, PREV] - N[:, NEXT]
+    dnu, dnv = _dot(dn, t[:, None]), _dot(dn, b[:, None])
+    fe, ff, fg = _tridiag([uu, uu + vv, vv], uv,
+                          [(dnu * eu).sum(1), (dnu * ev + dnv * eu).sum(1), (dnv * ev).sum(1)], ok)
+
+    # one frame rotation per corner: the vertex frame (pu, pv) into the face plane, in (t, b)
+    tc, bc = np.repeat(t, 3, axis=0), np.repeat(b, 3, axis=0)
+    ru, rv = _rotate_frame(pu[flat_v], pv[flat_v], np.repeat(fn, 3, axis=0))
+    m00, m01, m10, m11 = _dot(ru, tc), _dot(ru, bc), _dot(rv, tc), _dot(rv, bc)
+    w = (wgt * ok[:, None]).reshape(-1)
+    ku, kuv, kv = _project_II(np.repeat(fe, 3), np.repeat(ff, 3), np.repeat(fg, 3), (m00, m01, m10, m11))
+    acc = scatter_add(flat_v, np.stack([ku * w, kuv * w, kv * w], axis=1), nv)
+    k1, k2, d1, d2 = _diagonalize(acc[:, 0], acc[:, 1], acc[:, 2], pu, pv, nrm)
+
+    # (d1, d2) in (pu, pv) per vertex, so the rotated principal frame is A @ M per corner
+    a00, a01, a10, a11 = _dot(d1, pu)[flat_v], _dot(d1, pv)[flat_v], _dot(d2, pu)[flat_v], _dot(d2, pv)[flat_v]
+    q00, q01 = a00 * m00 + a01 * m10, a00 * m01 + a01 * m11    # rotated d1 in (t, b)
+    q10, q11 = a10 * m00 + a11 * m10, a10 * m01 + a11 * m11    # rotated d2 in (t, b)
+
+    # derivative tensor: the vertex tensors in the face frame, differenced along the edges
+    cu, cuv, cv = _project_II(k1[flat_v], 0.0, k2[flat_v], (q00, q10, q01, q11))
+    cII = np.stack([cu, cuv, cv], axis=1).reshape(nf, 3, 3)    # (F, corner, [uu, uv, vv])
+    dII = cII[:, PREV] - cII[:, NEXT]                          # (F, edge, 3)
+    fC = _tridiag([uu, uu + vv, uu + vv, vv], uv,
+                  [(eu * dII[..., 0]).sum(1), (ev * dII[..., 0] + eu * dII[..., 1]).sum(1),
+                   (ev * dII[..., 1] + eu * dII[..., 2]).sum(1), (ev * dII[..., 2]).sum(1)], ok)
+    fC = np.repeat(np.stack(fC, axis=1), 3, axis=0)
+    vc = _project_C(fC, (q00, q01, q10, q11)) * w[:, None]
+    dcurv = scatter_add(flat_v, vc, nv)
+    return Curvature(k1, k2, d1, d2, nrm, dcurv, point_area)
+
+
+def _diagonalize(ku, kuv, kv, pu, pv, nrm):
+    """Principal curvatures k1 >= k2 and directions of the tensors (ku, kuv, kv) in (pu, pv)."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        h = 0.5 * (kv - ku) / np.where(kuv != 0, kuv, 1.0)
+        root = np.sqrt(1.0 + h * h)
+        tt = np.where(h < 0, 1.0 / (h - root), 1.0 / (h + root))
+    tt = np.where((kuv != 0) & np.isfinite(tt), tt, 0.0)
+    c = 1.0 / np.sqrt(1.0 + tt * tt)
+    s = tt * c
+    k1 = ku - tt * kuv
+    k2 = kv + tt * kuv
+    d1 = c[:, None] * pu - s[:, None] * pv
+    d2 = s[:, None] * pu + c[:, None] * pv
+    swap = k2 > k1
+    k1, k2 = np.where(swap, k2, k1), np.where(swap, k1, k2)
+    d1 = np.where(swap[:, None], d2, d1)
+    d1 = _unit(d1)
+    d2 = _cross(nrm, d1)
+    return k1, k2, d1, d2
+
+
+def _smooth_corner_normals(mesh: Mesh, N: np.ndarray, iterations: int) -> np.ndarray:
+    """Repeated one-ring averaging of the normals, ``iterations`` times, over corner groups (the
+    corners of a vertex with identical normals): across a crease, where the normals are split,
+    the two sides stay apart and neither bends toward the other."""
+    from scipy.sparse import coo_matrix
+
+    from nprcli.mesh.mesh import unique_rows
+
+    nf = len(mesh.faces)
+    flat = N.reshape(-1, 3)
+    key = np.concatenate([mesh.faces.reshape(-1, 1), np.ascontiguousarray(flat).view(np.int64)], axis=1)
+    first, group = unique_rows(key)
+    ng = len(first)
+    g = group.reshape(nf, 3)
+    a = np.concatenate([g.reshape(-1), np.roll(g, -1, axis=1).reshape(-1), np.arange(ng)])
+    b = np.concatenate([np.roll(g, -1, axis=1).reshape(-1), g.reshape(-1), np.arange(ng)])
+    adj = coo_matrix((np.ones(len(a)), (a, b)), shape=(ng, ng)).tocsr()
+    deg = np.asarray(adj.sum(axis=1)).ravel()
+    gn = flat[first]
+    for _ in range(iterations):
+        gn = _unit(adj @ gn / deg[:, None])
+    return gn[group].reshape(N.shape)

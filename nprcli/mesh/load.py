@@ -1,0 +1,175 @@
+"""Reading mesh files into plain arrays.
+
+OBJ and OFF are parsed here with numpy (``import trimesh`` alone costs ~0.5 s because it pulls
+in scipy, which is more than our whole bunny render budget); PLY, STL, GLB and GLTF go through
+trimesh, imported on first use. Every reader returns a list of :class:`RawObject`; scene files
+are flattened with their node transforms and each geometry stays a separate object.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from nprcli.errors import NprError
+
+FAST_FORMATS = {".obj", ".off"}
+TRIMESH_FORMATS = {".ply", ".stl", ".glb", ".gltf"}
+SUPPORTED = sorted(FAST_FORMATS | TRIMESH_FORMATS)
+
+
+@dataclass
+class RawObject:
+    """One object as read from the file.
+
+    vertices: (V, 3) float64; faces: (F, 3) int64 triangles (polygons fan-triangulated).
+    """
+
+    name: str
+    vertices: np.ndarray
+    faces: np.ndarray
+
+
+def load_objects(path: str | os.PathLike) -> list[RawObject]:
+    """Read ``path`` and return its objects; raises :class:`NprError` with a one-line message."""
+    p = Path(path)
+    name = str(path)
+    if not p.exists():
+        raise NprError(f"{name}: no such file")
+    if p.is_dir():
+        raise NprError(f"{name}: is a directory, not a mesh file")
+    ext = p.suffix.lower()
+    if ext not in FAST_FORMATS and ext not in TRIMESH_FORMATS:
+        raise NprError(f"{name}: unknown mesh format '{ext or '(none)'}' (supported: {', '.join(SUPPORTED)})")
+    try:
+        if ext == ".obj":
+            objects = _read_obj(p)
+        elif ext == ".off":
+            objects = _read_off(p)
+        else:
+            objects = _read_trimesh(p)
+    except NprError:
+        raise
+    except UnicodeDecodeError:
+        raise NprError(f"{name}: corrupt {ext[1:].upper()} file (not text)") from None
+    except (ValueError, IndexError, KeyError, TypeError, OSError, AttributeError) as exc:
+        raise NprError(f"{name}: corrupt {ext[1:].upper()} file ({_short(exc)})") from None
+    except Exception as exc:  # third-party readers raise anything
+        raise NprError(f"{name}: cannot read {ext[1:].upper()} file ({_short(exc)})") from None
+    return _validate(name, objects)
+
+
+def _short(exc: Exception) -> str:
+    text = str(exc).strip().splitlines()
+    text = text[0] if text else type(exc).__name__
+    return text[:160]
+
+
+def _validate(name: str, objects: list[RawObject]) -> list[RawObject]:
+    objects = [o for o in objects if len(o.faces)]
+    if not objects:
+        raise NprError(f"{name}: the file has no faces (a point cloud, a PLY of triangle strips, or empty)")
+    for o in objects:
+        if not np.all(np.isfinite(o.vertices)):
+            raise NprError(f"{name}: object '{o.name}' has NaN or infinite vertex coordinates")
+        if o.faces.min() < 0 or o.faces.max() >= len(o.vertices):
+            raise NprError(f"{name}: object '{o.name}' has face indices outside its {len(o.vertices)} vertices")
+    return objects
+
+
+def _fan(polys: list[list[int]]) -> np.ndarray:
+    """Fan-triangulate polygons given as index lists; returns (F, 3) int64."""
+    by_len: dict[int, list[list[int]]] = {}
+    for poly in polys:
+        by_len.setdefault(len(poly), []).append(poly)
+    tris = []
+    for n, group in sorted(by_len.items()):
+        if n < 3:
+            continue
+        a = np.asarray(group, dtype=np.int64)
+        for k in range(1, n - 1):
+            tris.append(a[:, [0, k, k + 1]])
+    if not tris:
+        return np.zeros((0, 3), np.int64)
+    return np.concatenate(tris)
+
+
+def _read_obj(p: Path) -> list[RawObject]:
+    from nprcli.mesh.obj_reader import read_obj
+    vertices, idx, fcount, breaks = read_obj(p)
+    nv = len(vertices)
+    idx = np.where(idx > 0, idx - 1, nv + idx)
+    # objects: split the face lines at 'o' statements
+    cuts = [(0, p.stem)] + [(k, name or f"object{i + 1}") for i, (k, name) in enumerate(breaks)]
+    cuts.append((len(fcount), ""))
+    line_start = np.concatenate([[0], np.cumsum(fcount)])
+    result = []
+    for (a, name), (b, _) in zip(cuts[:-1], cuts[1:]):
+        if b <= a:
+            continue
+        faces = _fan_flat(idx[line_start[a]:line_start[b]], fcount[a:b])
+        if len(faces):
+            result.append(RawObject(name, vertices, faces))
+    return [_compact(o) for o in result] if len(result) > 1 else result
+
+
+def _fan_flat(idx: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Fan-triangulate polygons given as a flat index array and vertices per polygon."""
+    ok = counts >= 3
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])[ok]
+    counts = counts[ok]
+    ntri = counts - 2
+    poly = np.repeat(np.arange(len(counts)), ntri)
+    k = np.arange(int(ntri.sum())) - np.repeat(np.cumsum(ntri) - ntri, ntri)
+    base = start[poly]
+    return np.stack([idx[base], idx[base + k + 1], idx[base + k + 2]], axis=1).astype(np.int64)
+
+
+def _compact(o: RawObject) -> RawObject:
+    """Keep only the vertices an object references (OBJ objects share one vertex list)."""
+    lo = int(o.faces.min())
+    hit = np.bincount((o.faces - lo).reshape(-1)) > 0    # a count, not a sort: objects are big
+    used = np.flatnonzero(hit)
+    rank = np.cumsum(hit) - 1
+    return RawObject(o.name, o.vertices[used + lo], rank[o.faces - lo].astype(np.int64))
+
+
+def _read_off(p: Path) -> list[RawObject]:
+    lines = [ln.split("#", 1)[0].strip() for ln in p.read_bytes().decode("utf-8").splitlines()]
+    lines = [ln for ln in lines if ln]
+    if not lines or not lines[0].upper().endswith("OFF"):
+        raise NprError(f"{p}: corrupt OFF file (missing OFF header)")
+    head = lines[0][:-3].split() if len(lines[0]) > 3 else []
+    rest = lines[1:]
+    if not head:
+        head, rest = rest[0].split(), rest[1:]
+    nv, nf = int(head[0]), int(head[1])
+    if len(rest) < nv + nf:
+        raise NprError(f"{p}: corrupt OFF file (expected {nv} vertices and {nf} faces, file is truncated)")
+    vertices = np.array([ln.split()[:3] for ln in rest[:nv]], dtype=np.float64).reshape(-1, 3)
+    polys = []
+    for ln in rest[nv:nv + nf]:
+        tok = ln.split()
+        n = int(tok[0])
+        polys.append([int(t) for t in tok[1:1 + n]])
+    return [RawObject(p.stem, vertices, _fan(polys))]
+
+
+def _read_trimesh(p: Path) -> list[RawObject]:
+    import trimesh  # deferred: ~0.5 s of imports
+
+    loaded = trimesh.load(str(p), force="scene", process=False)
+    result = []
+    for node in sorted(loaded.graph.nodes_geometry):
+        transform, geom_name = loaded.graph[node]
+        geom = loaded.geometry[geom_name]
+        faces = getattr(geom, "faces", None)
+        if faces is None or len(faces) == 0:
+            continue
+        v = np.asarray(geom.vertices, dtype=np.float64)
+        v = v @ transform[:3, :3].T + transform[:3, 3]
+        result.append(RawObject(str(node), v, np.asarray(faces, dtype=np.int64)))
+    return result

@@ -1,0 +1,121 @@
+"""Wavefront OBJ reading on the file's bytes with numpy: no Python loop over lines.
+
+A 96 MB OBJ (36 bunnies, 2.5M faces) has 3.75M lines; splitting them into Python strings costs
+seconds and a gigabyte. Here lines are classified by their first two bytes, the bytes of all
+``v`` lines (then all ``f`` lines) are cut out in one mask each and parsed by one
+``np.fromstring``. Only ``o`` lines (object names) are looked at one by one.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from nprcli.errors import NprError
+
+SPACE, TAB, CR, LF, SLASH = 32, 9, 13, 10, 47
+RUNS_MAX = 20_000  # blocks of consecutive selected lines cut out one by one, up to this many
+
+
+class _Lines:
+    """Line structure of a text buffer: b (N,) bytes (tabs and CRs made spaces, writable),
+    start (L,) first byte of each line, end (L,) one past its newline (or the buffer's end)."""
+
+    def __init__(self, raw: bytes):
+        b = np.frombuffer(raw, np.uint8)
+        if raw.find(b"\t") >= 0 or raw.find(b"\r") >= 0:  # most files have neither: no copy
+            b = b.copy()
+            b[(b == TAB) | (b == CR)] = SPACE
+        nl = np.flatnonzero(b == LF)
+        self.b = b
+        start = np.concatenate([[0], nl + 1])
+        self.start = start[start < len(b)]
+        self.end = np.append(self.start[1:], len(b))
+
+    def kind(self, letter: str) -> np.ndarray:
+        """(L,) True for lines starting with ``letter`` and a space."""
+        s = self.start
+        ok = s + 1 < len(self.b)
+        out = np.zeros(len(s), bool)
+        out[ok] = (self.b[s[ok]] == ord(letter)) & (self.b[s[ok] + 1] == SPACE)
+        return out
+
+    def _select(self, lines: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The bytes of the selected lines, back to back (writable), and where each line starts
+        in them."""
+        s, e = self.start[lines], self.end[lines]
+        length = e - s
+        head = np.cumsum(length) - length
+        run = np.flatnonzero(np.concatenate([[True], lines[1:] != lines[:-1] + 1]))  # consecutive lines
+        if len(run) <= RUNS_MAX:  # whole blocks of v (or f) lines, as exporters write them
+            ends = np.append(run[1:], len(lines)) - 1
+            return np.concatenate([self.b[a:z] for a, z in zip(s[run].tolist(), e[ends].tolist())]), head
+        edge = np.zeros(len(self.b) + 1, np.int8)   # +1 where a selected run starts, -1 where it ends
+        edge[s] += 1   # starts are distinct, and so are ends: no repeated index in either
+        edge[e] -= 1   # (an end that is the next selected line's start cancels to 0)
+        mask = np.cumsum(edge[:-1], dtype=np.int8).view(bool)
+        return self.b[mask], head
+
+    def numbers(self, lines: np.ndarray, dtype, drop_after_slash: bool = False):
+        """Parse the selected lines (minus their first letter): (values (T,), tokens per line (K,))."""
+        sel = np.flatnonzero(lines)
+        if len(sel) == 0:
+            return np.zeros(0, dtype), np.zeros(0, np.int64)
+        b, head = self._select(sel)
+        b[head] = SPACE                                  # the 'v' / 'f' itself
+        sep = (b == SPACE) | (b == LF)
+        tok = ~sep
+        tok[1:] &= sep[:-1]
+        if drop_after_slash:  # "7/3/2" -> "7": everything from a token's first slash on
+            slash = b == SLASH
+            if slash.any():
+                cs = np.cumsum(slash, dtype=np.int32)
+                start_idx = np.maximum.accumulate(np.where(tok, np.arange(len(b), dtype=np.int32), 0))
+                before = cs[start_idx] - slash[start_idx]
+                b[((cs - before) > 0) & ~sep] = SPACE
+        first_tok = np.searchsorted(np.flatnonzero(tok), np.append(head, len(b)))
+        counts = np.diff(first_tok)                      # tokens per line
+        text = b.tobytes()
+        try:
+            values = np.fromstring(text, dtype=np.float64 if dtype is float else np.int64, sep=" ")
+        except ValueError:
+            values = None
+        if values is None or len(values) != int(counts.sum()):
+            bad = next((t for t in text.split() if not _is_number(t, dtype)), b"?")
+            raise ValueError(f"bad number '{bad[:40].decode('ascii', 'replace')}'")
+        return values, counts
+
+    def text_of(self, line: int) -> str:
+        return self.b[self.start[line]:self.end[line]].tobytes().decode("utf-8", "replace").strip()
+
+
+def _is_number(token: bytes, dtype) -> bool:
+    try:
+        (float if dtype is float else int)(token)
+        return True
+    except ValueError:
+        return False
+
+
+def read_obj(p: Path):
+    """The objects of an OBJ file (``o`` statements split them), as
+    (name, vertices (V, 3), faces as flat indices (T,) and vertices per polygon (P,))."""
+    raw = p.read_bytes()
+    lines = _Lines(raw)
+    if (lines.b >= 128).any():
+        raw.decode("utf-8")  # not text: UnicodeDecodeError, reported by the caller
+    is_v, is_f, is_o = lines.kind("v"), lines.kind("f"), lines.kind("o")
+    v, vcount = lines.numbers(is_v, float)
+    if len(vcount) and vcount.min() < 3:
+        raise NprError(f"{p}: corrupt OBJ file (a 'v' line has fewer than 3 coordinates)")
+    if len(vcount) and (vcount == vcount[0]).all():
+        vertices = v.reshape(len(vcount), -1)[:, :3]
+    else:
+        first = np.cumsum(vcount) - vcount
+        vertices = np.stack([v[first], v[first + 1], v[first + 2]], axis=1) if len(vcount) else np.zeros((0, 3))
+    idx, fcount = lines.numbers(is_f, int, drop_after_slash=True)
+    o_lines = np.flatnonzero(is_o)
+    faces_before = np.cumsum(is_f, dtype=np.int64) - is_f
+    breaks = [(int(faces_before[k]), lines.text_of(int(k))[2:].strip()) for k in o_lines]
+    return np.ascontiguousarray(vertices), idx, fcount, breaks

@@ -1,0 +1,1 @@
+"""Outputs: SVG, PNG and JSON from one drawing, written atomically."""

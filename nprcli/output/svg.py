@@ -1,0 +1,90 @@
+"""SVG output: a page in mm, one Inkscape layer per line set (or pen), deterministic bytes.
+
+Written by hand rather than through svgwrite: svgwrite prints floats like 0.30000000000000004
+and numbers ids from a process-wide counter, and byte-identical output is a promise we keep.
+Constant-width marks are ``<polyline>``/``<polygon>`` (what a plotter wants); marks whose width
+varies are filled outline paths from :mod:`nprcli.outline`.  Textured marks (a line set's
+``texture``) are outlines whose width follows the texture's profile along the stroke.
+"""
+
+from __future__ import annotations
+
+from html import escape  # xml.sax.saxutils would pull in urllib (15 ms of start-up)
+
+import numpy as np
+
+from nprcli.marks.outline import fmt_num, polygons_to_svg_path, stroke_polygons
+from nprcli.style.shading import Layer, Mark
+
+
+def _hex(color) -> str:
+    r, g, b = (int(round(255 * float(c))) for c in color)
+    return f"#{r:02x}{g:02x}{b:02x}"
+
+
+def _points(xy: np.ndarray) -> str:
+    return " ".join(f"{fmt_num(x)},{fmt_num(y)}" for x, y in xy)
+
+
+def _uniform(w: np.ndarray) -> bool:
+    return bool(np.all(np.abs(w - w[0]) <= 1e-3 * max(w[0], 1e-9)))
+
+
+def mark_element(m: Mark, ident: str, plotter_width: float | None) -> str:
+    color = _hex(m.color)
+    opacity = "" if m.alpha >= 1 else f' opacity="{fmt_num(m.alpha, 3)}"'
+    if getattr(m, "texture", None) is not None and plotter_width is None:
+        # SVG cannot texture a stroke: the mark becomes an outline whose width follows the
+        # texture's profile (column-average coverage) along the stroke, see strips.profiled_polyline
+        from dataclasses import replace
+
+        from nprcli.marks.textures import get_texture
+        from nprcli.marks.strips import profiled_polyline
+        xy, w = profiled_polyline(m, get_texture(m.texture))
+        m = replace(m, xy=xy, width=w)
+    if plotter_width is not None or _uniform(m.width):
+        width = plotter_width if plotter_width is not None else float(m.width[0])
+        if width <= 0:
+            return ""
+        xy = m.xy[:-1] if m.closed and len(m.xy) > 2 else m.xy
+        tag = "polygon" if m.closed and len(m.xy) > 2 else "polyline"
+        join = "round" if m.cap == "round" or plotter_width is not None else "round"
+        return (f'<{tag} id="{ident}" points="{_points(xy)}" fill="none" stroke="{color}" '
+                f'stroke-width="{fmt_num(width, 3)}" stroke-linecap="{m.cap}" '
+                f'stroke-linejoin="{join}"{opacity}/>')
+    polys = stroke_polygons(m.xy, m.width, closed=m.closed, cap=m.cap)
+    if not polys:
+        return ""
+    return (f'<path id="{ident}" d="{polygons_to_svg_path(polys, fmt_num)}" fill="{color}" '
+            f'fill-rule="nonzero" stroke="none"{opacity}/>')
+
+
+def write_svg(layers: list[Layer], width: int, height: int, dpi: float, background: str | None,
+              metadata: dict, plotter_pen_px: float | None = None, underlay: list[str] = ()) -> str:
+    """The whole document as a string. ``underlay``: SVG elements (fills) drawn in their own
+    layer above the background and below every line layer."""
+    mm = 25.4 / dpi
+    out = ['<?xml version="1.0" encoding="UTF-8"?>',
+           f'<svg xmlns="http://www.w3.org/2000/svg" '
+           f'xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape" '
+           f'width="{fmt_num(width * mm, 3)}mm" height="{fmt_num(height * mm, 3)}mm" '
+           f'viewBox="0 0 {width} {height}">']
+    meta = " ".join(f"{k}={v}" for k, v in metadata.items())
+    out.append(f"<metadata>{escape(meta, quote=False)}</metadata>")
+    if background:
+        out.append(f'<rect id="background" x="0" y="0" width="{width}" height="{height}" '
+                   f'fill="{background}"/>')
+    if underlay:
+        out.append('<g id="fills" inkscape:groupmode="layer" inkscape:label="0 fills">')
+        out.extend(underlay)
+        out.append("</g>")
+    for layer in layers:
+        label = escape(f"{layer.index} {layer.name}", quote=True)
+        out.append(f'<g id="layer{layer.index}" inkscape:groupmode="layer" inkscape:label="{label}">')
+        for k, m in enumerate(layer.marks):
+            el = mark_element(m, f"l{layer.index}s{k}", plotter_pen_px if layer.plotter else None)
+            if el:
+                out.append(el)
+        out.append("</g>")
+    out.append("</svg>")
+    return "\n".join(out) + "\n"

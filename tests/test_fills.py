@@ -53,10 +53,8 @@ def test_toon_shadow_boundary_at_half_ndotl():
     lit = (np.abs(out.raster[..., :3] - lit_colour).sum(-1) < 1e-3) & (cov > 0.5)
     r_lit = float(np.sqrt(lit.sum() / np.pi))
     assert abs(r_lit / r_sil - np.sqrt(3) / 2) < 0.01 * np.sqrt(3) / 2, (r_lit, r_sil)
-    # the SVG's traced lit region has the same radius
-    svg = out.svg[1]
-    nums = np.array([float(v) for v in svg.split(' d="')[1].split('"')[0].replace("M", " ").replace("L", " ")
-                     .replace("Z", " ").replace(",", " ").split()]).reshape(-1, 2)
+    # the traced lit region (the SVG's flat band) has the same radius
+    nums = np.concatenate(out.underlay[1].polygons)
     rr = np.hypot(nums[:, 0] - CENTRE, nums[:, 1] - CENTRE)
     assert abs(rr.mean() / r_sil - np.sqrt(3) / 2) < 0.01, rr.mean() / r_sil
 
@@ -131,7 +129,8 @@ def test_engrave_bands_fewer_in_lit_areas():
     # bands: along a row through the dark side, ink switches on and off many times
     row = ink[int(CENTRE) + 60, :] > 0.5
     assert np.count_nonzero(np.diff(row.astype(int)) == 1) >= 5
-    assert out.svg and all(e.startswith("<path") or e.startswith("<polyline") for e in out.svg)
+    from nprcli.drawing import UnderlayMark
+    assert out.underlay and all(isinstance(u, UnderlayMark) and len(u.mark.xy) >= 2 for u in out.underlay)
 
 
 def test_leister_b_formula():
@@ -158,7 +157,7 @@ def test_sketch_denser_texture_where_darker():
     out, _ = fills_of(st, pipe=pipe)
     grey = out.raster[..., :3].mean(-1)
     assert grey[mask & (d > 0.6)].mean() < grey[mask & (d < 0.2)].mean() - 0.2
-    assert not out.svg and not out.layers
+    assert not out.underlay and not out.layers
 
 
 def test_objects_restriction():

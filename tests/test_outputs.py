@@ -172,14 +172,14 @@ def test_png_stroke_coverage_exact(width):
     """A circular mark of width w and radius R covers 2*pi*R*w pixels of ink, centred on its
     geometry (pixel i spans [i, i+1]): the PNG must not fatten, thin or shift lines. (A circle,
     not an axis-aligned line: Pillow's fill rule is exact in the mean, not on pixel edges.)"""
-    from nprcli.output.png import render_png
+    from nprcli.output.png import rasterize
     from nprcli.style.shading import Layer, Mark
 
     cx0, cy0, r = 50.3, 49.8, 30.0
     t = np.linspace(0, 2 * np.pi, 721)
     xy = np.stack([cx0 + r * np.cos(t), cy0 + r * np.sin(t)], 1)
     mark = Mark(xy, np.full(len(xy), width), (0.0, 0.0, 0.0), 1.0, True, "round", "contour", 0)
-    img = render_png([Layer(1, "test", [mark])], 100, 100, "#ffffff")
+    img = rasterize([Layer(1, "test", [mark])], 100, 100, "#ffffff")
     dark = (255.0 - np.asarray(img.convert("L"), np.float64)) / 255.0
     centres = np.arange(100) + 0.5
     mass = dark.sum()
@@ -195,12 +195,12 @@ def test_png_stroke_coverage_exact(width):
 def test_png_two_point_marks_are_capsules(length, width):
     """Two-point round-capped marks (stipple dots, hatch ticks) take a fast path: their ink is
     the capsule's area L*w + pi*(w/2)^2 (within 0.07 px of width, as for every outline)."""
-    from nprcli.output.png import render_png
+    from nprcli.output.png import rasterize
     from nprcli.style.shading import Layer, Mark
 
     xy = np.array([[40.3, 50.2], [40.3 + length * 0.8, 50.2 + length * 0.6]])
     mark = Mark(xy, np.full(2, width), (0.0, 0.0, 0.0), 1.0, False, "round", "contour", 0)
-    img = render_png([Layer(1, "t", [mark])], 100, 100, "#ffffff")
+    img = rasterize([Layer(1, "t", [mark])], 100, 100, "#ffffff")
     mass = ((255.0 - np.asarray(img.convert("L"), np.float64)) / 255.0).sum()
     lo = length * (width - 0.07) + np.pi * ((width - 0.07) / 2) ** 2
     hi = length * (width + 0.07) + np.pi * ((width + 0.07) / 2) ** 2

@@ -9,7 +9,7 @@ from PIL import Image
 from conftest import assert_one_line_error, run_npr
 from nprcli.marks import textures as stx
 from nprcli.errors import NprError, StyleError
-from nprcli.output.png import render_png
+from nprcli.output.png import rasterize
 from nprcli.marks.strips import build_strip, profiled_polyline, render_textured, texcoord_u
 from nprcli.style.schema import StrokeTexture, parse_style
 from nprcli.style.shading import Layer, Mark
@@ -195,8 +195,8 @@ def _marks(tex):
 
 def test_textured_png_has_grain_and_stays_inside_the_stroke():
     tex = StrokeTexture(type="charcoal", seed=1)
-    img = np.asarray(render_png([Layer(1, "t", _marks(tex))], 128, 128, "#ffffff"))
-    plain = np.asarray(render_png([Layer(1, "p", _marks(None))], 128, 128, "#ffffff"))
+    img = np.asarray(rasterize([Layer(1, "t", _marks(tex))], 128, 128, "#ffffff"))
+    plain = np.asarray(rasterize([Layer(1, "p", _marks(None))], 128, 128, "#ffffff"))
     ink_t = 255 - img[..., 0].astype(float)
     ink_p = 255 - plain[..., 0].astype(float)
     assert ink_t.sum() > 0.3 * ink_p.sum()
@@ -208,7 +208,7 @@ def test_textured_png_has_grain_and_stays_inside_the_stroke():
         for dx in (-1, 0, 1):
             grown |= np.roll(np.roll(solid, dy, 0), dx, 1)
     assert ink_t[~grown].max() < 20
-    np.testing.assert_array_equal(img, np.asarray(render_png([Layer(1, "t", _marks(tex))], 128, 128, "#ffffff")))
+    np.testing.assert_array_equal(img, np.asarray(rasterize([Layer(1, "t", _marks(tex))], 128, 128, "#ffffff")))
     c, a = render_textured(_marks(tex), 128, 128, 4)
     assert a.max() <= 1.0 and c.shape == (128, 128, 3)
 

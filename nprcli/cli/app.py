@@ -1,4 +1,4 @@
-"""The ``npr`` command line: a thin layer over :mod:`nprcli.render` and friends."""
+"""The ``npr`` command line: a thin layer over :mod:`nprcli.request` and the library."""
 
 from __future__ import annotations
 
@@ -64,7 +64,7 @@ def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, 
     curves are split at 2D intersections and cusps and each piece gets its quantitative
     invisibility (qi) from one Embree ray. JSON lists every stroke with its qi.
     """
-    from nprcli.render import CameraSpec, RenderRequest, format_of, render as run, write_stats
+    from nprcli.request import CameraSpec, RenderRequest, format_of, render as run, write_stats
     from nprcli.style.schema import load_style
 
     st = load_style(style)

@@ -8,6 +8,7 @@ import sys
 import click
 
 from nprcli.errors import NprError
+from nprcli.output.formats import format_of  # noqa: F401  (the commands name formats by path)
 
 
 def floats(n: int):
@@ -48,18 +49,6 @@ def lines(ctx, param, value):
         if t not in LINE_TYPES:
             raise click.BadParameter(f"unknown line type '{t}' (known: {', '.join(LINE_TYPES)})")
     return types
-
-
-def format_of(path: str, fmt: str | None, formats=("svg", "png", "json")) -> str:
-    """Output format: --format if given, else the file's extension (one of ``formats``)."""
-    from pathlib import Path
-    if fmt:
-        return fmt
-    ext = Path(path).suffix.lower().lstrip(".")
-    if ext not in formats:
-        names = ", ".join("." + f for f in formats)
-        raise NprError(f"{path}: cannot tell the output format from '.{ext}' (use {names} or --format)")
-    return ext
 
 
 def run_reporting_errors(invoke):

@@ -119,8 +119,9 @@ def over(dst: np.ndarray | None, src: np.ndarray | None) -> np.ndarray | None:
 
 def run_fills(style, pipe, seed: int, plotter: bool):
     """Run the style's fills in order; later fills draw over earlier ones."""
-    from nprcli.render import FillOutput
     import importlib
+
+    from nprcli.drawing import FillOutput
     out = FillOutput()
     stats = pipe.stats
     pipe.gbuffer   # every fill reads it (a stage of its own, with its own ray count)
@@ -135,10 +136,8 @@ def run_fills(style, pipe, seed: int, plotter: bool):
         stats.count(f"rays_fill_{fill.type}", rays)
         stats.count("rays", rays)
         out.raster = over(out.raster, part.raster)
-        out.svg += part.svg
+        out.underlay += part.underlay
         out.layers += part.layers
-    # line layers are numbered 1, 2, ...: fill layers take 0, 100, 101, ... so SVG ids stay unique
-    for k, layer in enumerate(out.layers):
-        layer.index = 0 if k == 0 else 99 + k
+    for layer in out.layers:  # numbered with the line layers, once (drawing.compose)
         layer.name = f"fill {layer.name}"
     return out

@@ -25,9 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from nprcli.render import FillOutput
+from nprcli.drawing import FillOutput, UnderlayMark
 from nprcli.style.shading import Mark, simplify
-from nprcli.output.svg import mark_element
 from nprcli.fills import brightness
 from nprcli.fills import pixel_mask
 from nprcli.fills import rgb
@@ -130,5 +129,5 @@ def render(fill, ctx) -> FillOutput:
     raster[..., 3] = cov
     marks = section_lines(fill, ctx)
     ctx.pipe.stats.count("engrave_lines", len(marks))
-    svg = [el for k, m in enumerate(marks) if (el := mark_element(m, f"fill{ctx.index}e{k}", ctx.pen_px))]
-    return FillOutput(raster=raster, svg=svg)
+    underlay = [UnderlayMark(f"fill{ctx.index}e{k}", m, ctx.plotter) for k, m in enumerate(marks)]
+    return FillOutput(raster=raster, underlay=underlay)

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nprcli.render import FillOutput
+from nprcli.drawing import FillOutput
 from nprcli.style.shading import Layer, Mark
 from nprcli.fills import object_ids
 from nprcli.fills import rgb

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from PIL import Image, ImageDraw
 
-from nprcli.render import FillOutput
+from nprcli.drawing import FillOutput
 from nprcli.fills import coverage
 from nprcli.fills import darkness
 from nprcli.fills import pixel_mask

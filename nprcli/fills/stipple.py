@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nprcli.render import FillOutput
+from nprcli.drawing import FillOutput
 from nprcli.style.shading import Layer, Mark
 from nprcli.fills import darkness
 from nprcli.fills import pixel_mask

@@ -19,8 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nprcli.marks.outline import fmt_num, polygons_to_svg_path
-from nprcli.render import FillOutput
+from nprcli.drawing import FillOutput, Region
 from nprcli.style.shading import simplify
 from nprcli.fills import coverage
 from nprcli.fills import n_dot_l
@@ -75,13 +74,8 @@ def shade(fill, ndl: np.ndarray) -> np.ndarray:
     return out
 
 
-def _hex(c) -> str:
-    r, g, b = (int(round(255 * float(v))) for v in c)
-    return f"#{r:02x}{g:02x}{b:02x}"
-
-
-def svg_regions(fill, ndl: np.ndarray, cov: np.ndarray, ident: str) -> list[str]:
-    """One filled path per band (stacked regions L·n >= t_k within the coverage)."""
+def regions(fill, ndl: np.ndarray, cov: np.ndarray, ident: str) -> list[Region]:
+    """One flat-colour region per band (stacked regions L·n >= t_k within the coverage)."""
     f = np.clip(ndl, 0.0, 1.0)
     inside = cov - 0.5
     thr, cols = bands(fill)
@@ -96,8 +90,7 @@ def svg_regions(fill, ndl: np.ndarray, cov: np.ndarray, ident: str) -> list[str]
                 if area >= 0.25:
                     polys.append(p[:-1])
         if polys:
-            out.append(f'<path id="{ident}b{k}" d="{polygons_to_svg_path(polys, fmt_num)}" '
-                       f'fill="{_hex(c)}" fill-rule="evenodd" stroke="none"/>')
+            out.append(Region(f"{ident}b{k}", polys, tuple(float(v) for v in c)))
     return out
 
 
@@ -107,4 +100,4 @@ def render(fill, ctx) -> FillOutput:
     cov = coverage(fill, ctx)
     raster = np.concatenate([shade(fill, ndl), cov[..., None]], axis=-1)
     raster[cov <= 0, :3] = 0.0
-    return FillOutput(raster=raster, svg=svg_regions(fill, ndl, cov, f"fill{ctx.index}"))
+    return FillOutput(raster=raster, underlay=regions(fill, ndl, cov, f"fill{ctx.index}"))

@@ -35,10 +35,17 @@ def _polys(mark, width_override):
     return stroke_polygons(mark.xy, w, closed=mark.closed, cap=mark.cap, tolerance=0.02)
 
 
-def render_png(layers: list[Layer], width: int, height: int, background: str | None,
-               plotter_pen_px: float | None = None, underlay: np.ndarray | None = None) -> Image.Image:
-    """RGBA image (opaque when there is a background). ``underlay``: (H, W, 4) float RGBA in
-    0..1, straight alpha (fills), composited over the background below the lines."""
+def render_png(drawing) -> Image.Image:
+    """RGBA image of a :class:`~nprcli.drawing.Drawing` (opaque when there is a background):
+    the fills' raster composited over the background, then every layer of marks."""
+    return rasterize(drawing.layers, drawing.width, drawing.height, drawing.background, drawing.pen_px,
+                     drawing.fills.raster)
+
+
+def rasterize(layers: list[Layer], width: int, height: int, background: str | None,
+              plotter_pen_px: float | None = None, underlay: np.ndarray | None = None) -> Image.Image:
+    """RGBA image of layers of marks. ``underlay``: (H, W, 4) float RGBA in 0..1, straight
+    alpha (fills), composited over the background below the lines."""
     s = SUPERSAMPLE
     if background:
         bg = np.array(color_rgb(background)) * 255.0

@@ -14,7 +14,7 @@ from html import escape  # xml.sax.saxutils would pull in urllib (15 ms of start
 import numpy as np
 
 from nprcli.marks.outline import fmt_num, polygons_to_svg_path, stroke_polygons
-from nprcli.style.shading import Layer, Mark
+from nprcli.style.shading import Mark
 
 
 def _hex(color) -> str:
@@ -59,32 +59,42 @@ def mark_element(m: Mark, ident: str, plotter_width: float | None) -> str:
             f'fill-rule="nonzero" stroke="none"{opacity}/>')
 
 
-def write_svg(layers: list[Layer], width: int, height: int, dpi: float, background: str | None,
-              metadata: dict, plotter_pen_px: float | None = None, underlay: list[str] = ()) -> str:
-    """The whole document as a string. ``underlay``: SVG elements (fills) drawn in their own
-    layer above the background and below every line layer."""
-    mm = 25.4 / dpi
+def write_svg(drawing) -> str:
+    """The whole document of a :class:`~nprcli.drawing.Drawing` as a string: the background,
+    the fill layer's regions and marks, then every layer of marks."""
+    width, height = drawing.width, drawing.height
+    mm = 25.4 / drawing.dpi
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
            f'<svg xmlns="http://www.w3.org/2000/svg" '
            f'xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape" '
            f'width="{fmt_num(width * mm, 3)}mm" height="{fmt_num(height * mm, 3)}mm" '
            f'viewBox="0 0 {width} {height}">']
-    meta = " ".join(f"{k}={v}" for k, v in metadata.items())
+    meta = " ".join(f"{k}={v}" for k, v in drawing.meta.items())
     out.append(f"<metadata>{escape(meta, quote=False)}</metadata>")
-    if background:
+    if drawing.background:
         out.append(f'<rect id="background" x="0" y="0" width="{width}" height="{height}" '
-                   f'fill="{background}"/>')
+                   f'fill="{drawing.background}"/>')
+    underlay = [el for el in (_underlay_element(u, drawing.pen_px) for u in drawing.fills.underlay) if el]
     if underlay:
         out.append('<g id="fills" inkscape:groupmode="layer" inkscape:label="0 fills">')
         out.extend(underlay)
         out.append("</g>")
-    for layer in layers:
+    for layer in drawing.layers:
         label = escape(f"{layer.index} {layer.name}", quote=True)
         out.append(f'<g id="layer{layer.index}" inkscape:groupmode="layer" inkscape:label="{label}">')
         for k, m in enumerate(layer.marks):
-            el = mark_element(m, f"l{layer.index}s{k}", plotter_pen_px if layer.plotter else None)
+            el = mark_element(m, f"l{layer.index}s{k}", drawing.pen_px if layer.plotter else None)
             if el:
                 out.append(el)
         out.append("</g>")
     out.append("</svg>")
     return "\n".join(out) + "\n"
+
+
+def _underlay_element(item, pen_px: float | None) -> str:
+    """SVG of one fill-layer item: a flat-colour Region or an UnderlayMark."""
+    from nprcli.drawing import Region
+    if isinstance(item, Region):
+        return (f'<path id="{item.ident}" d="{polygons_to_svg_path(item.polygons, fmt_num)}" '
+                f'fill="{_hex(item.color)}" fill-rule="evenodd" stroke="none"/>')
+    return mark_element(item.mark, item.ident, pen_px if item.plotter else None)

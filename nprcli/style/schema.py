@@ -539,6 +539,18 @@ def parse_style(text: str, filename: str) -> Style:
     return style
 
 
+def style_from_dict(data: dict, source: str = "<dict>") -> Style:
+    """A Style from plain data shaped like the YAML (``{"line_sets": [{"color": "red"}]}``);
+    ``source`` names it in errors (``SOURCE: key.path: message``)."""
+    if not isinstance(data, dict):
+        raise StyleError(f"{source}: <root>: expected a mapping, got {_describe(data)}")
+    try:
+        style = _build(Style, data, ())
+    except _Invalid as e:
+        raise StyleError(f"{source}: {format_path(e.path)}: {e.msg}") from None
+    return style
+
+
 def bundled_names() -> list[str]:
     """Sorted names of the bundled styles (``styles/*.yaml``)."""
     return sorted(p.stem for p in BUNDLED_DIR.glob("*.yaml"))

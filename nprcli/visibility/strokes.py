@@ -116,9 +116,14 @@ def absorb_specks(proj: Projected, el: Elementary, qi: np.ndarray) -> np.ndarray
     q_prev = np.where(prev >= 0, r_qi[np.maximum(prev, 0)], -1)
     q_next = np.where(nxt >= 0, r_qi[np.maximum(nxt, 0)], -1)
     small = r_len < SPECK_PX
-    both = small & (prev >= 0) & (nxt >= 0) & (q_prev == q_next)
+    inner = small & (prev >= 0) & (nxt >= 0)
+    both = inner & (q_prev == q_next)
+    # a glimpse between two hidden runs is hidden whatever their QI (the same drawing whether
+    # QI is capped at 1 or counted in full)
+    glimpse = inner & (r_qi == 0) & (q_prev > 0) & (q_next > 0)
     one = small & ((prev < 0) ^ (nxt < 0))
     out_qi = r_qi.copy()
+    out_qi[glimpse] = np.minimum(q_prev, q_next)[glimpse]
     out_qi[both] = q_prev[both]
     out_qi[one] = np.maximum(q_prev, q_next)[one]
     return out_qi[run].astype(qi.dtype)

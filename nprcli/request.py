@@ -1,5 +1,6 @@
-"""One render, from a model file and a style to output files: the library entry point the CLI
-(and batch jobs) call. Reads like the pipeline it runs."""
+"""One render request, from a model file and a style to output files: what the CLI and batch
+jobs call (the library's :func:`nprcli.render` shares its steps). Reads like the pipeline it
+runs: load, cameras, and per view the pipeline, styling and fills composed into a Drawing."""
 
 from __future__ import annotations
 
@@ -11,19 +12,18 @@ from pathlib import Path
 import numpy as np
 
 from nprcli import __version__
-from nprcli.output.atomic import write_atomic
 from nprcli.camera import Camera, orbit_camera
-from nprcli.cli.options import format_of  # noqa: F401  (re-exported for callers of render)
+from nprcli.drawing import FORMATS, Drawing, FillOutput, StyledStroke, compose
 from nprcli.errors import NprError
 from nprcli.lines.features import LINE_TYPES
-from nprcli.mesh.mesh import Mesh
 from nprcli.mesh.load import load_objects
+from nprcli.mesh.mesh import Mesh
+from nprcli.output.atomic import write_atomic
+from nprcli.output.formats import format_of  # noqa: F401  (callers of render name formats by path)
 from nprcli.pipeline import Features, Pipeline
 from nprcli.stats import Stats
 from nprcli.style.schema import Dash, LineSet, Select, Style, style_hash
-from nprcli.style.shading import build_layers, needed_data, point_attributes
-
-FORMATS = ("svg", "png", "json")
+from nprcli.style.shading import build_layers, depth_range, needed_data, point_attributes, selects
 
 
 @dataclass
@@ -53,17 +53,6 @@ class RenderRequest:
     frames: int | None = None                  # turntable frames (orbit)
     camera_path: str | None = None             # JSON camera path file (one frame per camera)
     methods: dict = field(default_factory=dict)  # Features overrides: method, visibility, ...
-
-
-@dataclass
-class FillOutput:
-    """What the fill stages made: raster (H, W, 4) float RGBA in 0..1 for PNG (None: nothing),
-    svg: SVG element strings (flat regions, dots), layers: vector marks (hatch lines, stipple
-    dots) that are strokes like any other and draw below the line layers."""
-
-    raster: np.ndarray | None = None
-    svg: list = field(default_factory=list)
-    layers: list = field(default_factory=list)
 
 
 def build_fills(style: Style, pipe: Pipeline, seed: int, plotter: bool) -> FillOutput:
@@ -150,20 +139,8 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
     Returns the stats dict (summed over frames)."""
     stats = stats or Stats()
     style = effective_style(req)
-    for ls in style.line_sets:
-        for t in ls.select.types:
-            if t not in LINE_TYPES:
-                raise NprError(f"--lines: unknown line type '{t}' (known: {', '.join(LINE_TYPES)})")
-    if mesh is None:
-        with stats.stage("load"):
-            mesh = Mesh.from_objects(load_objects(req.model))
-    if len(mesh.faces) == 0:
-        r = mesh.report
-        raise NprError(f"{req.model}: no usable faces ({r.degenerate_dropped} degenerate, "
-                       f"{r.near_degenerate_dropped} near-degenerate and {r.duplicate_faces_dropped} "
-                       f"duplicate faces dropped)")
-    stats.count("faces", len(mesh.faces))
-    stats.count("vertices", len(mesh.vertices))
+    check_line_types(style)
+    mesh = load_model(req.model, stats, mesh)
     width, height = req.size or style.page.size or (1024, 1024)
     margin = req.camera.margin if req.camera.margin is not None else style.page.margin
     try:
@@ -172,9 +149,13 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
         raise NprError(f"{req.model}: bad camera ({exc})") from None
     sequence = len(cameras) > 1 or bool(req.frames) or bool(req.camera_path)
     caster = tracker = None
+    json_out = any(fmt == "json" for _, fmt in req.outputs)   # JSON lists every stroke, hidden too
     for k, camera in enumerate(cameras):
-        outputs = [(frame_path(p, k), f) for p, f in req.outputs] if sequence else req.outputs
-        pipe = render_view(req, style, mesh, camera, stats, caster, outputs, int(width), int(height), tracker)
+        drawing, pipe = draw_view(req, style, mesh, camera, stats, int(width), int(height), caster, tracker,
+                                  all_strokes=json_out)
+        for path, fmt in req.outputs:
+            with stats.stage(f"write_{fmt}"):
+                write_atomic(frame_path(path, k) if sequence else path, drawing.encode(fmt))
         # the BVH, the view-independent topology and the silhouette search carry over
         if pipe.caster is not None and pipe.caster.mesh is mesh:
             caster = pipe.caster
@@ -184,12 +165,37 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
     return stats.as_dict()
 
 
-def render_view(req: RenderRequest, style: Style, mesh: Mesh, camera: Camera, stats: Stats, caster,
-                outputs, width: int, height: int, tracker=None) -> Pipeline:
-    """One view of a loaded mesh: pipeline, styling, fills, outputs."""
+def load_model(path: str, stats: Stats, mesh: Mesh | None = None) -> Mesh:
+    """The cleaned mesh of a model file (or ``mesh`` when given), with at least one face."""
+    if mesh is None:
+        with stats.stage("load"):
+            mesh = Mesh.from_objects(load_objects(path))
+    if len(mesh.faces) == 0:
+        r = mesh.report
+        raise NprError(f"{path}: no usable faces ({r.degenerate_dropped} degenerate, "
+                       f"{r.near_degenerate_dropped} near-degenerate and "
+                       f"{r.duplicate_faces_dropped} duplicate faces dropped)")
+    stats.count("faces", len(mesh.faces))
+    stats.count("vertices", len(mesh.vertices))
+    return mesh
+
+
+def check_line_types(style: Style) -> None:
+    for ls in style.line_sets:
+        for t in ls.select.types:
+            if t not in LINE_TYPES:
+                raise NprError(f"unknown line type '{t}' (known: {', '.join(LINE_TYPES)})")
+
+
+def draw_view(req: RenderRequest, style: Style, mesh: Mesh, camera: Camera, stats: Stats, width: int,
+              height: int, caster=None, tracker=None, all_strokes: bool = False) -> tuple[Drawing, Pipeline]:
+    """One view of a loaded mesh: pipeline, styling, fills, composed into a Drawing.
+    ``all_strokes``: trace hidden strokes' QI in full even when no line set draws them (a
+    JSON output lists every stroke)."""
+    check_line_types(style)
     types = tuple(sorted({t for ls in style.line_sets for t in ls.select.types}, key=LINE_TYPES.index))
     need = needed_data(style)
-    hidden = "hidden" in need or any(fmt == "json" for _, fmt in outputs)  # JSON lists every stroke
+    hidden = "hidden" in need or all_strokes
     tol = req.tolerance if req.tolerance is not None else style.features.tolerance
     feats = Features(types, style.features.crease_angle, style.features.silhouette, hidden, tol or None,
                      **req.methods)
@@ -198,49 +204,32 @@ def render_view(req: RenderRequest, style: Style, mesh: Mesh, camera: Camera, st
     seed = req.seed if req.seed is not None else (style.seed or 0)
     plotter = style.plotter.enabled
     with stats.stage("style"):
-        layers = build_layers(style, strokes, camera, seed, plotter, stats)
-    fills = build_fills(style, pipe, seed, plotter) if style.fills else None
-    if fills is not None:
-        layers = fills.layers + layers
-        for i, layer in enumerate(layers):  # one numbering for fill and line layers: unique ids
-            layer.index = i + 1
-    stats.count("marks", sum(len(l.marks) for l in layers))
+        line_layers = build_layers(style, strokes, camera, seed, plotter, stats)
+        styled = styled_strokes(style, strokes, camera)
+    fills = build_fills(style, pipe, seed, plotter) if style.fills else FillOutput()
+    layers = compose(fills.layers, line_layers)
+    stats.count("marks", sum(len(layer.marks) for layer in layers))
     pen_px = style.plotter.pen_width / 25.4 * style.page.dpi if plotter else None
     meta = {"generator": f"npr {__version__}", "model": Path(req.model).name, "style": style.name,
             "style_hash": style_hash(style), "seed": seed}
-    for path, fmt in outputs:
-        with stats.stage(f"write_{fmt}"):
-            data = _encode(fmt, layers, strokes, style, camera, width, height, meta, pen_px, fills)
-            write_atomic(path, data)
-    return pipe
+    drawing = Drawing(width, height, style.page.dpi, style.page.background, layers, strokes, styled, fills,
+                      meta, camera, pen_px, stats.as_dict())
+    return drawing, pipe
 
 
-def _encode(fmt, layers, strokes, style, camera, width, height, meta, pen_px, fills=None) -> bytes:
-    if fmt == "svg":
-        from nprcli.output.svg import write_svg
-        return write_svg(layers, width, height, style.page.dpi, style.page.background, meta,
-                         pen_px, fills.svg if fills is not None else ()).encode()
-    if fmt == "png":
-        import io
-
-        from nprcli.output.png import render_png
-        img = render_png(layers, width, height, style.page.background, pen_px,
-                         fills.raster if fills is not None else None)
-        buf = io.BytesIO()
-        img.save(buf, format="PNG")
-        return buf.getvalue()
-    from nprcli.output.json_doc import drawing_json
-    from nprcli.style.shading import depth_range, selects
+def styled_strokes(style: Style, strokes: list, camera: Camera) -> list[list[StyledStroke]]:
+    """Per stroke, every line set that selects it with its per-point width and colour (the
+    stroke's first colour: a line set colours a stroke by one rule along it)."""
     drange = depth_range(strokes)
-    styled = {}
-    for i, s in enumerate(strokes):
+    out = []
+    for s in strokes:
+        row = []
         for ls in style.line_sets:
             if selects(ls, s):
                 w, c = point_attributes(ls, s, np.arange(len(s.xy)), s.xy, camera, drange)
-                styled[i] = {"line_set": ls.name, "width": np.round(w, 4).tolist(),
-                             "color": "#%02x%02x%02x" % tuple(int(round(255 * v)) for v in c[0])}
-                break
-    return drawing_json(strokes, width, height, styled, meta).encode()
+                row.append(StyledStroke(ls.name, w, "#%02x%02x%02x" % tuple(int(round(255 * v)) for v in c[0])))
+        out.append(row)
+    return out
 
 
 def write_stats(dest: str, stats: dict) -> None:

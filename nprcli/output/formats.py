@@ -1,0 +1,20 @@
+"""Which output format a path asks for."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from nprcli.errors import NprError
+
+FORMATS = ("svg", "png", "json")
+
+
+def format_of(path: str, fmt: str | None, formats=FORMATS) -> str:
+    """Output format: ``fmt`` if given, else the file's extension (one of ``formats``)."""
+    if fmt:
+        return fmt
+    ext = Path(path).suffix.lower().lstrip(".")
+    if ext not in formats:
+        names = ", ".join("." + f for f in formats)
+        raise NprError(f"{path}: cannot tell the output format from '.{ext}' (use {names} or --format)")
+    return ext

@@ -112,7 +112,7 @@ t0 = time.perf_counter()
 from nprcli.mesh.mesh import Mesh
 from nprcli.mesh.load import RawObject, load_objects
 from nprcli.stats import Stats
-from nprcli.render import RenderRequest, render
+from nprcli.request import RenderRequest, render
 name, copies, spacing, lines, out = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), sys.argv[4], sys.argv[5]
 stats = Stats()
 with stats.stage("load"):

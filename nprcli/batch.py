@@ -95,7 +95,7 @@ def parse_shard(text: str | None) -> tuple[int, int] | None:
 
 
 def parse_formats(text: str) -> list[str]:
-    from nprcli.render import FORMATS
+    from nprcli.request import FORMATS
 
     fmts: list[str] = []
     for f in (v.strip().lower() for v in text.split(",")):
@@ -190,7 +190,7 @@ def render_one(input_path: str, outputs: list, style, camera: dict, size, lines,
     rec = {"input": input_path, "status": "ok", "outputs": [p for p, _ in outputs], "counts": {},
            "seconds": 0.0, "error": None}
     try:
-        from nprcli.render import CameraSpec, RenderRequest, render
+        from nprcli.request import CameraSpec, RenderRequest, render
 
         for path, _ in outputs:
             folder = os.path.dirname(path)

@@ -25,7 +25,7 @@ _PUBLIC = {
     "NprError": ("nprcli.errors", "NprError"),
 }
 
-__all__ = ["__version__", *_PUBLIC]
+__all__ = ["Camera", "Drawing", "Mesh", "NprError", "Style", "__version__", "as_style", "load", "render"]
 
 if TYPE_CHECKING:
     from nprcli.api import as_style, load, render

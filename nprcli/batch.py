@@ -95,7 +95,7 @@ def parse_shard(text: str | None) -> tuple[int, int] | None:
 
 
 def parse_formats(text: str) -> list[str]:
-    from nprcli.request import FORMATS
+    from nprcli.drawing import FORMATS
 
     fmts: list[str] = []
     for f in (v.strip().lower() for v in text.split(",")):

@@ -13,8 +13,9 @@ import numpy as np
 
 from nprcli import __version__
 from nprcli.camera import Camera, orbit_camera
-from nprcli.drawing import FORMATS, Drawing, FillOutput, StyledStroke, compose
+from nprcli.drawing import Drawing, StyledStroke, compose
 from nprcli.errors import NprError
+from nprcli.fills.geometry import FillOutput
 from nprcli.lines.features import LINE_TYPES
 from nprcli.mesh.load import load_objects
 from nprcli.mesh.mesh import Mesh

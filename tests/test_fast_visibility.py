@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import MODELS
-from nprcli.bench.accuracy import two_sphere_scene
+from tests.support import MODELS
+from nprcli.bench.scenes import two_sphere_scene
 from nprcli.visibility.fast import appel_qi, mislabelled_fraction, segment_lengths, zbuffer_qi
 from nprcli.pipeline import Features, Pipeline
 

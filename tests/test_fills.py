@@ -129,7 +129,7 @@ def test_engrave_bands_fewer_in_lit_areas():
     # bands: along a row through the dark side, ink switches on and off many times
     row = ink[int(CENTRE) + 60, :] > 0.5
     assert np.count_nonzero(np.diff(row.astype(int)) == 1) >= 5
-    from nprcli.drawing import UnderlayMark
+    from nprcli.fills.geometry import UnderlayMark
     assert out.underlay and all(isinstance(u, UnderlayMark) and len(u.mark.xy) >= 2 for u in out.underlay)
 
 

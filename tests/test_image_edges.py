@@ -8,7 +8,7 @@ import itertools
 import numpy as np
 import pytest
 
-from nprcli.bench.accuracy import _point_segment_distance, sphere_scene
+from nprcli.bench.scenes import _point_segment_distance, sphere_scene
 from nprcli.camera import orbit_camera
 from nprcli.lines.image_edges import (detect_edges, headlight_shade, image_edge_polylines, polylines_to_segments,
                                 trace_polylines)

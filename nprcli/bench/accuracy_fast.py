@@ -3,17 +3,16 @@ visibility (z-buffer, Appel) vs one ray per segment, randomized silhouette searc
 
 from __future__ import annotations
 
+import os
 import time
+from pathlib import Path
 
 import numpy as np
 
-from nprcli.bench.accuracy import Row, _time, hausdorff, two_sphere_scene
+from nprcli.bench.scenes import Row, _time, hausdorff, two_sphere_scene
 from nprcli.camera import Camera, orbit_camera
-from nprcli.pipeline import Features, Pipeline
 from nprcli.mesh.shapes import as_mesh, icosphere
-
-import os
-from pathlib import Path
+from nprcli.pipeline import Features, Pipeline
 
 # the bunny scan from the shared test models (beside the project, or $NPR_MODELS)
 BUNNY = str(Path(os.environ.get("NPR_MODELS") or Path(__file__).resolve().parents[2] / "shared" / "models")
@@ -55,8 +54,8 @@ def image_edges_knob(quick: bool) -> list[Row]:
 
 
 def _bunny_pipe(size=1000):
-    from nprcli.mesh.mesh import Mesh
     from nprcli.mesh.load import load_objects
+    from nprcli.mesh.mesh import Mesh
 
     mesh = Mesh.from_objects(load_objects(BUNNY))
     cam = orbit_camera(mesh.vertices, size, size)
@@ -98,9 +97,9 @@ def silhouette_search_knob(quick: bool) -> list[Row]:
     exhaustive mesh silhouette against the sampled fraction. length_ratio: fraction of edges
     tested; rays: edges tested."""
     from nprcli.lines.features import silhouette_edges
-    from nprcli.mesh.mesh import Mesh
-    from nprcli.mesh.load import load_objects
     from nprcli.lines.silhouette_search import SilhouetteTracker, random_search, recall
+    from nprcli.mesh.load import load_objects
+    from nprcli.mesh.mesh import Mesh
 
     rows = []
     mesh = Mesh.from_objects(load_objects(BUNNY))

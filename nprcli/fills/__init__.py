@@ -121,7 +121,7 @@ def run_fills(style, pipe, seed: int, plotter: bool):
     """Run the style's fills in order; later fills draw over earlier ones."""
     import importlib
 
-    from nprcli.drawing import FillOutput
+    from nprcli.fills.geometry import FillOutput
     out = FillOutput()
     stats = pipe.stats
     pipe.gbuffer   # every fill reads it (a stage of its own, with its own ray count)

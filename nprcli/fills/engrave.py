@@ -25,12 +25,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from nprcli.drawing import FillOutput, UnderlayMark
-from nprcli.style.shading import Mark, simplify
-from nprcli.fills import brightness
-from nprcli.fills import pixel_mask
-from nprcli.fills import rgb
+from nprcli.fills import brightness, pixel_mask, rgb
+from nprcli.fills.geometry import FillOutput, UnderlayMark
 from nprcli.fills.trace import chain, iso_segments
+from nprcli.style.shading import Mark, simplify
 
 MIN_WIDTH_PX = 0.25
 MAX_WIDTH = 3.0     # x thickness: widest line on screen, px

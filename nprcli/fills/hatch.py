@@ -25,10 +25,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from nprcli.drawing import FillOutput
+from nprcli.fills import object_ids, rgb
+from nprcli.fills.geometry import FillOutput
 from nprcli.style.shading import Layer, Mark
-from nprcli.fills import object_ids
-from nprcli.fills import rgb
 
 
 def _interp_normal(pipe, face, p):

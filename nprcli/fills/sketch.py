@@ -16,11 +16,8 @@ from __future__ import annotations
 import numpy as np
 from PIL import Image, ImageDraw
 
-from nprcli.drawing import FillOutput
-from nprcli.fills import coverage
-from nprcli.fills import darkness
-from nprcli.fills import pixel_mask
-from nprcli.fills import rgb
+from nprcli.fills import coverage, darkness, pixel_mask, rgb
+from nprcli.fills.geometry import FillOutput
 
 MAX_DARK = 0.85
 SS = 2   # stroke textures are drawn at 2x and reduced (anti-aliasing)

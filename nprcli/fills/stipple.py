@@ -16,11 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from nprcli.drawing import FillOutput
+from nprcli.fills import darkness, pixel_mask, rgb
+from nprcli.fills.geometry import FillOutput
 from nprcli.style.shading import Layer, Mark
-from nprcli.fills import darkness
-from nprcli.fills import pixel_mask
-from nprcli.fills import rgb
 
 
 def dots(fill, ctx) -> np.ndarray:

@@ -19,12 +19,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from nprcli.drawing import FillOutput, Region
-from nprcli.style.shading import simplify
-from nprcli.fills import coverage
-from nprcli.fills import n_dot_l
-from nprcli.fills import rgb
+from nprcli.fills import coverage, n_dot_l, rgb
+from nprcli.fills.geometry import FillOutput, Region
 from nprcli.fills.trace import region_loops
+from nprcli.style.shading import simplify
 
 SIMPLIFY_PX = 0.2
 

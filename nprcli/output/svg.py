@@ -38,8 +38,8 @@ def mark_element(m: Mark, ident: str, plotter_width: float | None) -> str:
         # texture's profile (column-average coverage) along the stroke, see strips.profiled_polyline
         from dataclasses import replace
 
-        from nprcli.marks.textures import get_texture
         from nprcli.marks.strips import profiled_polyline
+        from nprcli.marks.textures import get_texture
         xy, w = profiled_polyline(m, get_texture(m.texture))
         m = replace(m, xy=xy, width=w)
     if plotter_width is not None or _uniform(m.width):
@@ -93,7 +93,7 @@ def write_svg(drawing) -> str:
 
 def _underlay_element(item, pen_px: float | None) -> str:
     """SVG of one fill-layer item: a flat-colour Region or an UnderlayMark."""
-    from nprcli.drawing import Region
+    from nprcli.fills.geometry import Region
     if isinstance(item, Region):
         return (f'<path id="{item.ident}" d="{polygons_to_svg_path(item.polygons, fmt_num)}" '
                 f'fill="{_hex(item.color)}" fill-rule="evenodd" stroke="none"/>')

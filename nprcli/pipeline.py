@@ -12,14 +12,23 @@ from functools import cached_property, wraps
 
 import numpy as np
 
-from nprcli.lines import features as ft
 from nprcli.camera import Camera
+from nprcli.lines import features as ft
 from nprcli.lines.chains import Polylines, chain_segments, clip_polylines, edge_chains, view_planes
 from nprcli.mesh.mesh import Mesh
 from nprcli.stats import Stats
+from nprcli.visibility.elementary import (
+    Elementary,
+    Projected,
+    Split,
+    assign_qi,
+    elementary_segments,
+    hide_coincident,
+    refine_transitions,
+    split_points,
+    surface_crossings,
+)
 from nprcli.visibility.strokes import Stroke, build_strokes
-from nprcli.visibility.elementary import (Projected, assign_qi, elementary_segments, hide_coincident, refine_transitions,
-                         split_points, surface_crossings)
 
 INTERSECTION_TOL_PX = 1e-6
 OCCLUDER_TYPES = ("contour", "silhouette", "boundary")  # curves behind which visibility changes
@@ -46,6 +55,18 @@ class Features:
     image_edges: str = "combined"          # color | depth | normal | combined
     silhouette_search: str = "exhaustive"  # exhaustive | random (Markosian et al.)
     fraction: float = 0.02                 # edges sampled by the random search (tracing adds more)
+
+
+@dataclass
+class Visible:
+    """What the visibility stage found. primary: (E0,) QI of the ``elementary`` stage's
+    segments, one ray each (None for Appel's propagation, which casts no ray per segment);
+    elementary: the segments with their QI changes moved to where the rays put them;
+    qi: (E,) their QI."""
+
+    primary: np.ndarray | None
+    elementary: Elementary
+    qi: np.ndarray
 
 
 def stage(fn):
@@ -280,21 +301,20 @@ class Pipeline:
         return Projected(pl, xy, depth)
 
     @stage
-    def split(self):
+    def split(self) -> Split:
         crossings = None
         if self.needs_intersections and len(self.intersections):
             pairs = self.intersection_data[1]
             crossings = surface_crossings(self.projected, self.segments, self.surface, pairs, self.camera.ortho)
             self.stats.count("surface_crossings", len(crossings[0]))
-        br_chain, br_u, br_exact, n_int = split_points(self.projected, self.segments, INTERSECTION_TOL_PX,
-                                                       crossings=crossings)
-        self.stats.count("intersections", n_int)
-        return br_chain, br_u, br_exact
+        split = split_points(self.projected, self.segments, INTERSECTION_TOL_PX, crossings=crossings)
+        self.stats.count("intersections", len(split.crossings[0]))
+        return split
 
     @stage
     def elementary(self):
         """Elementary segments of the drawn chains (occluder-only chains just split the others)."""
-        el = elementary_segments(self.projected, *self.split)
+        el = elementary_segments(self.projected, self.split)
         drawn = np.array([self.draws(ft.LINE_TYPES[k]) for k in range(len(ft.LINE_TYPES))])
         el = el.take(drawn[self.projected.lines.kind[el.chain]])
         self.stats.count("elementary_segments", len(el.chain))
@@ -321,37 +341,38 @@ class Pipeline:
         return gb
 
     @stage
-    def visibility(self) -> np.ndarray:
-        """QI per elementary segment: one ray each, then bisection of the QI changes near cusps
-        (which replaces ``elementary`` with the refined boundaries)."""
+    def visibility(self) -> "Visible":
+        """QI of the elementary segments: one ray each, then bisection of the QI changes that
+        are not at exact events (near cusps), which moves segment boundaries."""
         if self.features.visibility in ("zbuffer", "appel"):
             return self._fast_visibility()
         caster = self.ray_caster
         before = caster.rays_cast
         cap = None if self.features.hidden_needed else 1  # visible or not is all that is drawn
         qi = assign_qi(self.projected, self.segments, self.elementary, caster, self.camera, cap)
-        qi = hide_coincident(self.projected, self.elementary, qi, self.camera.ortho)
+        qi = hide_coincident(self.projected, self.elementary, qi, self.camera.ortho, self.split.coincident)
         if cap is not None:
             qi = np.minimum(qi, cap)
         primary = caster.rays_cast - before
-        el, _, qi = refine_transitions(self.projected, self.segments, self.elementary, qi, caster, self.camera, cap)
-        self.__dict__["elementary"] = el
+        el, _, refined = refine_transitions(self.projected, self.segments, self.elementary, qi, caster,
+                                            self.camera, cap)
         self.stats.count("rays", caster.rays_cast - before)
         self.stats.count("rays_visibility", primary)
         self.stats.count("rays_cusp_bisection", caster.rays_cast - before - primary)
-        return qi
+        return Visible(qi, el, refined)
 
-    def _fast_visibility(self) -> np.ndarray:
+    def _fast_visibility(self) -> "Visible":
         """The cheaper alternatives: depth-buffer comparison, or Appel's QI propagation."""
         from nprcli.visibility.fast import appel_qi, zbuffer_qi
         if self.features.visibility == "zbuffer":
             r = zbuffer_qi(self)
+            out = Visible(r.qi, self.elementary, r.qi)
         else:
             r = appel_qi(self, refine=True)
-            self.__dict__["elementary"] = r.elementary
+            out = Visible(None, r.elementary, r.qi)
         self.stats.count("rays", r.rays)
         self.stats.count("rays_visibility", r.rays)
-        return r.qi
+        return out
 
     @stage
     def image_strokes(self) -> list[Stroke]:
@@ -380,8 +401,8 @@ class Pipeline:
     def strokes(self) -> list[Stroke]:
         if self.features.method == "image":
             return self.image_strokes
-        qi = self.visibility  # first: it refines the elementary segments' boundaries
-        out = build_strokes(self.projected, self.segments, self.elementary, qi,
+        vis = self.visibility
+        out = build_strokes(self.projected, self.segments, vis.elementary, vis.qi,
                             self.camera.ortho, self.surface.face_object, self.features.hidden_needed)
         self.stats.count("strokes", len(out))
         self.stats.count("strokes_hidden", sum(1 for s in out if s.qi > 0))

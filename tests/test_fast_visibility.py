@@ -15,7 +15,7 @@ from nprcli.pipeline import Features, Pipeline
 def two_spheres():
     mesh, cam = two_sphere_scene(3)
     p = Pipeline(mesh, cam, Features(types=("contour",), hidden_needed=True, crease_angle=90.0))
-    return p, p.visibility.copy()
+    return p, p.visibility.primary.copy()
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +30,7 @@ def bunny():
     mesh = Mesh.from_objects(load_objects(path))
     cam = orbit_camera(mesh.vertices, 1000, 1000)
     p = Pipeline(mesh, cam, Features(types=("contour", "boundary", "crease"), hidden_needed=True))
-    return p, p.visibility.copy()
+    return p, p.visibility.primary.copy()
 
 
 def test_appel_two_spheres_exact(two_spheres):
@@ -89,9 +89,10 @@ def test_appel_refine_moves_transitions(bunny):
     either side of it)."""
     p, ref = bunny
     r = appel_qi(p, refine=True)
-    assert abs(len(r.elementary.chain) - len(ref)) <= 0.01 * len(ref)
+    exact = p.visibility
+    assert abs(len(r.elementary.chain) - len(exact.qi)) <= 0.01 * len(exact.qi)
     assert (r.elementary.u0 <= r.elementary.u1 + 1e-12).all()
-    assert _qi_disagreement(p.elementary, ref, r.elementary, r.qi) < 0.01
+    assert _qi_disagreement(exact.elementary, exact.qi, r.elementary, r.qi) < 0.01
 
 
 @pytest.mark.parametrize("scene", ["two_spheres", "bunny"])

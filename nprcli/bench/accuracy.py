@@ -106,11 +106,11 @@ def visibility_method(quick: bool) -> list[Row]:
         el.projected  # not part of the visibility cost
         before = caster.rays_cast
         t0 = time.perf_counter()
-        qi = el.visibility
-        return el, qi, time.perf_counter() - t0, caster.rays_cast - before
+        vis = el.visibility
+        return el, vis, time.perf_counter() - t0, caster.rays_cast - before
 
-    _, (p2, qi, secs, n_rays) = _time(ours, 1 if quick else 3)
-    el = p2.elementary
+    _, (p2, vis, secs, n_rays) = _time(ours, 1 if quick else 3)
+    el, qi = vis.elementary, vis.qi
     # label every reference sample by the elementary segment containing it
     po = proj.lines.piece_offsets()
     u = (ref_piece - po[chain[ref_piece]]) + ref_t

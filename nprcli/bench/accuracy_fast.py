@@ -76,7 +76,7 @@ def visibility_fast_knob(quick: bool) -> list[Row]:
         p = make()
         p.elementary
         t0 = time.perf_counter()
-        ref = p.visibility
+        ref = p.visibility.primary  # one ray per elementary segment: what the cheap methods replace
         secs = time.perf_counter() - t0
         rays = p.stats.counts.get("rays_visibility", 0)  # primary QI casts, as appel counts them
         rows.append(Row("visibility_fast", "rays", 0.0, "mislabelled_length_fraction", secs, name, rays=rays))

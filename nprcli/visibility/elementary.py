@@ -30,8 +30,6 @@ class Projected:
     lines: Polylines
     xy: np.ndarray
     depth: np.ndarray
-    coincident: tuple = None  # (i, j) piece pairs on one image line, set by split_points
-    intersections: tuple = None  # (ii, jj, ti, tj) image crossings of pieces, set by split_points
 
     def piece_arrays(self):
         """(piece start point (P,), piece chain (P,), local piece index (P,))."""
@@ -41,6 +39,20 @@ class Projected:
         po = pl.piece_offsets()
         local = np.arange(len(chain)) - po[chain]
         return pl.offsets[chain] + local, chain, local
+
+
+@dataclass
+class Split:
+    """Where chains break. chain, u, exact: (B,) break points (chain parameter; exact = an
+    image intersection or a chain end, where visibility may change at once); crossings:
+    (ii, jj, ti, tj) pieces that cross in the image and where; coincident: (i, j) piece pairs
+    on one image line."""
+
+    chain: np.ndarray
+    u: np.ndarray
+    exact: np.ndarray
+    crossings: tuple
+    coincident: tuple
 
 
 @dataclass
@@ -124,9 +136,9 @@ def chain_neighbours(proj: Projected):
 
 
 def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool = False,
-                 crossings=None):
-    """Break points as (chain (B,), u (B,), exact (B,)) and the number of 2D intersections.
-    crossings: optional (piece, t) of exact events found in 3D (surface_crossings)."""
+                 crossings=None) -> Split:
+    """Break points of every chain (see :class:`Split`). crossings: optional (piece, t) of
+    exact events found in 3D (surface_crossings)."""
     pl = proj.lines
     start, chain, local = proj.piece_arrays()
     a, b = proj.xy[start], proj.xy[start + 1]
@@ -135,8 +147,7 @@ def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool =
 
     neighbours = chain_neighbours(proj)
     ii, jj, ti, tj = find_intersections(a, b, tol, skip=neighbours, brute_force=brute_force)
-    proj.intersections = (ii, jj, ti, tj)
-    proj.coincident = collinear_pairs(a, b, ii, jj, max(tol, COINCIDENT_PX))
+    coincident = collinear_pairs(a, b, ii, jj, max(tol, COINCIDENT_PX))
     br_chain = [chain[ii], chain[jj]]
     br_u = [local[ii] + ti, local[jj] + tj]
     br_exact = [np.ones(len(ii), bool), np.ones(len(ii), bool)]
@@ -169,13 +180,14 @@ def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool =
     br_chain += [np.arange(n_chain), np.arange(n_chain)]
     br_u += [np.zeros(n_chain), counts.astype(np.float64)]
     br_exact += [~closed, ~closed]
-    return np.concatenate(br_chain), np.concatenate(br_u), np.concatenate(br_exact), len(ii)
+    return Split(np.concatenate(br_chain), np.concatenate(br_u), np.concatenate(br_exact), (ii, jj, ti, tj),
+                 coincident)
 
 
-def elementary_segments(proj: Projected, br_chain: np.ndarray, br_u: np.ndarray,
-                        br_exact: np.ndarray) -> Elementary:
+def elementary_segments(proj: Projected, split: Split) -> Elementary:
     """Cut every chain at its break points into elementary segments. ``exact0`` marks segments
     whose start is an exact visibility event (an image intersection or a chain end)."""
+    br_chain, br_u, br_exact = split.chain, split.u, split.exact
     if len(br_u) == 0:
         z = np.zeros(0)
         return Elementary(z.astype(np.int64), z, z, z.astype(np.int64), z, z.astype(bool))
@@ -270,13 +282,14 @@ def sheet_faces(mesh, seg: Segments, rows: np.ndarray, pts: np.ndarray, camera) 
     return out
 
 
-def hide_coincident(proj: Projected, el: Elementary, qi: np.ndarray, ortho: bool) -> np.ndarray:
+def hide_coincident(proj: Projected, el: Elementary, qi: np.ndarray, ortho: bool, coincident: tuple) -> np.ndarray:
     """Where two pieces lie on one image line, the farther one is behind the nearer (a ray
     grazing exactly along the nearer line may miss it): its QI is at least one. Equal depth (the same
     3D line twice): the later chain gives way, so the line is drawn once."""
-    if proj.coincident is None or len(proj.coincident[0]) == 0 or len(el.chain) == 0:
+    """``coincident``: (i, j) piece pairs on one image line (:attr:`Split.coincident`)."""
+    if len(coincident[0]) == 0 or len(el.chain) == 0:
         return qi
-    ci, cj = proj.coincident
+    ci, cj = coincident
     partners = np.concatenate([np.stack([ci, cj], 1), np.stack([cj, ci], 1)])
     partners = partners[np.lexsort((partners[:, 1], partners[:, 0]))]
     lo = np.searchsorted(partners[:, 0], el.mid_piece, side="left")

@@ -29,8 +29,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from nprcli.lines.features import TYPE_CODE
-from nprcli.visibility.elementary import (_qi_on_pieces, hide_coincident, piece_start_points, point_on_piece,
-                         refine_transitions, self_radius, sheet_faces)
+from nprcli.visibility.elementary import (
+    _qi_on_pieces,
+    hide_coincident,
+    piece_start_points,
+    point_on_piece,
+    refine_transitions,
+    self_radius,
+    sheet_faces,
+)
 
 OCCLUDER_CODES = (TYPE_CODE["contour"], TYPE_CODE["silhouette"], TYPE_CODE["boundary"])
 ZBUFFER_TOL = 2e-3        # depth tolerance, fraction of the scene diagonal
@@ -91,7 +98,7 @@ def zbuffer_qi(pipe, tol: float = ZBUFFER_TOL, window: int = ZBUFFER_WINDOW, sam
             best = np.minimum(best, d) if sample == "min" else np.maximum(best, d)
     hidden = best < z - tol * pipe.mesh.diagonal
     qi = hidden.astype(np.int32)
-    qi = hide_coincident(pipe.projected, pipe.elementary, qi, pipe.camera.ortho)
+    qi = hide_coincident(pipe.projected, pipe.elementary, qi, pipe.camera.ortho, pipe.split.coincident)
     return FastQI(qi, 0, rays_before if rays_before else h * w, time.perf_counter() - t0)
 
 
@@ -101,8 +108,8 @@ def crossing_events(pipe, tol: float | None = None):
 
     Returns a dict of arrays per event: piece, chain, u (chain parameter), delta (-1, 0, +1:
     what passing this crossing does to the piece's QI) and uncertain (decide by a ray)."""
-    from nprcli.visibility.sweep import find_intersections
     from nprcli.visibility.elementary import chain_neighbours
+    from nprcli.visibility.sweep import find_intersections
 
     proj, seg, cam = pipe.projected, pipe.segments, pipe.camera
     pl = proj.lines
@@ -112,8 +119,7 @@ def crossing_events(pipe, tol: float | None = None):
     closed = pl.closed
 
     if tol is None:  # the split stage's crossings: the sweep runs once per render
-        pipe.split
-        ii, jj, ti, tj = proj.intersections
+        ii, jj, ti, tj = pipe.split.crossings
     else:
         ii, jj, ti, tj = find_intersections(a, b, tol, skip=chain_neighbours(proj))
     p = np.concatenate([ii, jj])
@@ -291,7 +297,7 @@ def appel_qi(pipe, verify_every: int = APPEL_VERIFY, refine: bool = False) -> Fa
                 cusp_filled=int(fill.sum()), unexplained=int((~explained & el.exact0 & ~first).sum()),
                 verify=int(verify.sum()))
     qi = np.maximum(qi, 0).astype(np.int32)
-    qi = hide_coincident(proj, el, qi, cam.ortho)
+    qi = hide_coincident(proj, el, qi, cam.ortho, pipe.split.coincident)
     out_el = el
     if refine:
         b2 = caster.rays_cast

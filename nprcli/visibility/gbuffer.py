@@ -107,11 +107,6 @@ def render_gbuffer(caster, corner_normals: np.ndarray, camera: Camera, ss: int =
                    down(shade.reshape(shape)), down(point.reshape(*shape, 3)), cov)
 
 
-def normal_map_rgb(normal: np.ndarray) -> np.ndarray:
-    """(H, W, 3) uint8 normal map, RGB = (n + 1) / 2 (world x, y, z)."""
-    return np.clip(np.round((normal + 1.0) * 127.5), 0, 255).astype(np.uint8)
-
-
 def normals_from_six_lights(render_lit, camera: Camera) -> np.ndarray:
     """The lecture's construction: a shaded render under each of six directional lights along
     the ±axes gives max(0, n·l); n_x = I(+x) − I(−x) (the opposite light covers the negative

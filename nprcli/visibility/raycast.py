@@ -11,8 +11,8 @@ from functools import cached_property
 import numpy as np
 
 from nprcli.camera import Camera
-from nprcli.visibility.embree_upload import RTC_BUILD_QUALITY_LOW, RTC_BUILD_QUALITY_MEDIUM, upload_triangles
 from nprcli.mesh.mesh import Mesh
+from nprcli.visibility.embree_upload import RTC_BUILD_QUALITY_LOW, RTC_BUILD_QUALITY_MEDIUM, upload_triangles
 
 SELF_EPS = 2e-5      # re-cast step past a counted surface, in units of the scene diagonal
 TOUCH_PX = 0.5       # surfaces this close in front of a point (in pixels at its depth) touch it
@@ -111,11 +111,11 @@ class RayCaster:
           can clip facets of the same smooth sheet right beside it (so can a crease's ray along
           the curved sheet on its grazing side). Let the turn be SHEET_TURN times the angle the
           carrying facet's corner normals make with it (the smooth surface's own bending over a
-          facet or two), at most ``sheet_max_turn`` (scalar or (N,) radians). A hit is such a clip only when the ray grazes
-          the carrying facet within the turn, the hit is on the point's object, within
-          ``sheet_radius`` of the point, and on a facet whose normal is within the turn of the
-          carrying facet's. A real occluder in front of a grazing ray faces the eye, which a
-          facet of the grazing sheet cannot; on flat faces the turn is zero and nothing is
+          facet or two), at most ``sheet_max_turn`` (scalar or (N,) radians). A hit is such a clip
+          only when the ray grazes the carrying facet within the turn, the hit is on the point's
+          object, within ``sheet_radius`` of the point, and on a facet whose normal is within the
+          turn of the carrying facet's. A real occluder in front of a grazing ray faces the eye,
+          which a facet of the grazing sheet cannot; on flat faces the turn is zero and nothing is
           skipped.
 
         With ``cap``, a point stops once that many surfaces are counted (its QI is then ``cap``

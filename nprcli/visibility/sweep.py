@@ -102,12 +102,16 @@ def intersect_pairs(a: np.ndarray, b: np.ndarray, i: np.ndarray, j: np.ndarray, 
         up1 = up0 + np.einsum("ij,ij->i", r[c], s[c]) / ss
         for tv, uv_from in ((tq0, 0.0), (tq1, 1.0)):
             ok = (tv > -ti_tol[c]) & (tv < 1 + ti_tol[c])
-            out_i.append(i[c][ok]); out_j.append(j[c][ok])
-            out_t.append(np.clip(tv[ok], 0, 1)); out_u.append(np.full(ok.sum(), uv_from))
+            out_i.append(i[c][ok])
+            out_j.append(j[c][ok])
+            out_t.append(np.clip(tv[ok], 0, 1))
+            out_u.append(np.full(ok.sum(), uv_from))
         for uv, tv_from in ((up0, 0.0), (up1, 1.0)):
             ok = (uv > -tj_tol[c]) & (uv < 1 + tj_tol[c])
-            out_i.append(i[c][ok]); out_j.append(j[c][ok])
-            out_t.append(np.full(ok.sum(), tv_from)); out_u.append(np.clip(uv[ok], 0, 1))
+            out_i.append(i[c][ok])
+            out_j.append(j[c][ok])
+            out_t.append(np.full(ok.sum(), tv_from))
+            out_u.append(np.clip(uv[ok], 0, 1))
     return (np.concatenate(out_i), np.concatenate(out_j), np.concatenate(out_t),
             np.concatenate(out_u))
 

@@ -20,12 +20,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable
 
-from nprcli.output.atomic import write_atomic
 from nprcli.errors import NprError
+from nprcli.output.atomic import write_atomic
 
 MESH_EXTS = (".obj", ".off", ".ply", ".stl", ".glb", ".gltf")
 NAME_FIELDS = ("stem", "style", "frame", "parent", "index")
-DEFAULT_NAME = "{stem}-{style}"
 _GLOB_CHARS = set("*?[")
 
 # exit codes
@@ -88,9 +87,9 @@ def parse_shard(text: str | None) -> tuple[int, int] | None:
     try:
         i, n = (int(v) for v in text.split("/"))
     except ValueError:
-        raise NprError(f"--shard: expected I/N, e.g. 2/8, got '{text}'") from None
+        raise NprError(f"shard: expected I/N, e.g. 2/8, got '{text}'") from None
     if n < 1 or not 1 <= i <= n:
-        raise NprError(f"--shard: need 1 <= I <= N, got '{text}'")
+        raise NprError(f"shard: need 1 <= I <= N, got '{text}'")
     return i, n
 
 
@@ -102,11 +101,11 @@ def parse_formats(text: str) -> list[str]:
         if not f:
             continue
         if f not in FORMATS:
-            raise NprError(f"--format: unknown format '{f}' (known: {', '.join(FORMATS)})")
+            raise NprError(f"format: unknown format '{f}' (known: {', '.join(FORMATS)})")
         if f not in fmts:
             fmts.append(f)
     if not fmts:
-        raise NprError("--format: no format given (use svg, png, json or a comma list)")
+        raise NprError("format: no format given (use svg, png, json or a comma list)")
     return fmts
 
 
@@ -123,14 +122,14 @@ def check_template(template: str) -> None:
     try:
         parsed = list(string.Formatter().parse(template))
     except ValueError as exc:
-        raise NprError(f"--name: bad template '{template}' ({exc})") from None
+        raise NprError(f"name template: bad template '{template}' ({exc})") from None
     names = [f for _, f, _, _ in parsed if f is not None]
     for f in names:
         if f == "" or f.isdigit():
-            raise NprError(f"--name: positional field '{{{f}}}' in '{template}' (use {{stem}}, {{style}}, ...)")
+            raise NprError(f"name template: positional field '{{{f}}}' in '{template}' (use {{stem}}, {{style}}, ...)")
         base = f.split(".")[0].split("[")[0]
         if base not in NAME_FIELDS:
-            raise NprError(f"--name: unknown field '{{{f}}}' in '{template}' (known: "
+            raise NprError(f"name template: unknown field '{{{f}}}' in '{template}' (known: "
                            + ", ".join("{%s}" % n for n in NAME_FIELDS) + ")")
 
 
@@ -141,7 +140,7 @@ def output_name(template: str, input_path: str, style_name: str, index: int, fra
     try:
         return template.format(**fields)
     except (ValueError, KeyError, IndexError, AttributeError, TypeError) as exc:
-        raise NprError(f"--name: cannot fill template '{template}' ({exc})") from None
+        raise NprError(f"name template: cannot fill template '{template}' ({exc})") from None
 
 
 def plan(inputs: list[str], out_dir: str, template: str, style_name: str,
@@ -154,13 +153,13 @@ def plan(inputs: list[str], out_dir: str, template: str, style_name: str,
     for i, inp in enumerate(inputs):
         name = output_name(template, inp, style_name, i)
         if not name or os.path.isabs(name) or name.startswith(("/", "\\")):
-            raise NprError(f"--name: '{name}' (from {inp}) must be a relative file name")
+            raise NprError(f"name template: '{name}' (from {inp}) must be a relative file name")
         outs = []
         for fmt in formats:
             path = os.path.join(out_dir, f"{name}.{fmt}")
             key = os.path.normcase(os.path.abspath(path))
             if os.path.commonpath([root, key]) != root:
-                raise NprError(f"--name: '{name}' (from {inp}) leaves the output folder {out_dir}")
+                raise NprError(f"name template: '{name}' (from {inp}) leaves the output folder {out_dir}")
             if key in owner:
                 raise NprError(f"output name collision: {owner[key]} and {inp} both write {path} "
                                "(add {parent} or {index} to --name)")
@@ -337,11 +336,12 @@ def _run_dask(pending: list[Job], opt: BatchOptions, done) -> None:
     try:
         from dask.distributed import Client, as_completed
     except ImportError:
-        raise NprError("the --scheduler option needs 'pip install npr[dask]'") from None
+        raise NprError("a Dask scheduler needs 'pip install npr[dask]'") from None
     try:
         client = Client(opt.scheduler, timeout="10s", set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
-        raise NprError(f"--scheduler {opt.scheduler}: cannot connect ({str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__})") from None
+        why = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise NprError(f"scheduler {opt.scheduler}: cannot connect ({why})") from None
     try:
         if not pending:
             return

@@ -36,7 +36,7 @@ class Camera:
         forward = _unit(self.target - self.eye)
         right = np.cross(forward, np.asarray(self.up, np.float64))
         if np.linalg.norm(right) < 1e-12:
-            raise ValueError("--up is parallel to the view direction")
+            raise ValueError("the up vector is parallel to the view direction")
         right = _unit(right)
         self.forward, self.right = forward, right
         self.true_up = np.cross(right, forward)

@@ -16,13 +16,14 @@ from nprcli import batch as b
 from nprcli.cli.batch import batch
 from nprcli.errors import NprError
 
-from conftest import MODELS, REPO, npr_command
+from tests.support import MODELS, REPO, npr, npr_command
 
 SIZE = "160x160"
 
 
 def batch_cmd() -> list[str]:
-    """``npr batch`` through ``python -m nprcli.cli`` (no installed script needed)."""
+    """``npr batch`` through ``python -m nprcli.cli`` (no installed script needed): for the
+    tests that need processes of their own (worker pools, stderr not a terminal, Dask)."""
     return [sys.executable, "-m", "nprcli.cli", "batch"]
 
 
@@ -32,7 +33,8 @@ def run_batch(*args, timeout=300) -> subprocess.CompletedProcess:
 
 
 def invoke(*args):
-    """Run the click command in-process; returns click's Result (exit_code, stdout, stderr)."""
+    """Run the click command in-process; returns click's Result (exit_code, stdout, stderr).
+    (``npr("batch", ...)`` runs it through the ``npr`` group instead.)"""
     return CliRunner().invoke(batch, [str(a) for a in args], catch_exceptions=False)
 
 
@@ -101,10 +103,10 @@ def test_default_jobs_is_usable_cores():
 
 def test_corrupt_model_does_not_stop_the_batch(models, tmp_path):
     out, man = tmp_path / "out", tmp_path / "run.jsonl"
-    proc = run_batch(models, "--style", "ink", "--out-dir", out, "--size", SIZE, "--name", "{parent}-{stem}-{style}",
-                     "--format", "svg,json", "--manifest", man, "--jobs", "1")
-    assert proc.returncode == 3, proc.stderr
-    assert "Traceback" not in proc.stderr
+    res = npr("batch", models, "--style", "ink", "--out-dir", out, "--size", SIZE, "--name",
+               "{parent}-{stem}-{style}", "--format", "svg,json", "--manifest", man, "--jobs", "1")
+    assert res.exit_code == 3, res.stderr
+    assert "Traceback" not in res.stderr
     expected = {f"{parent}-{stem}-ink.{ext}" for parent, stem in
                 [("models", "spot"), ("models", "suzanne"), ("sub", "monkey")] for ext in ("svg", "json")}
     assert {p.name for p in out.iterdir()} == expected          # nothing partial, nothing for broken.obj
@@ -123,7 +125,7 @@ def test_corrupt_model_does_not_stop_the_batch(models, tmp_path):
         assert r["status"] == "ok" and r["error"] is None
         assert r["counts"]["faces"] > 0 and r["counts"]["marks"] > 0
         assert all(Path(p).exists() for p in r["outputs"]) and len(r["outputs"]) == 2
-    err = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    err = [ln for ln in res.stderr.splitlines() if ln.strip()]
     assert "rendered 3, skipped 0, failed 1" in err
     assert any("failed:" in ln and "broken.obj" in ln for ln in err)
     assert not any(p.name.endswith(".tmp") for p in out.iterdir())
@@ -170,10 +172,10 @@ def test_shards_cover_inputs_exactly_once(models, tmp_path):
 def test_name_collision_detected_before_any_work(models, tmp_path):
     shutil.copy(models / "spot.obj", models / "sub" / "spot.obj")
     out, man = tmp_path / "out", tmp_path / "m.jsonl"
-    proc = run_batch(models, "--out-dir", out, "--manifest", man, "--size", SIZE)
-    assert proc.returncode == 2
-    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("npr: error: output name collision"), proc.stderr
+    res = npr("batch", models, "--out-dir", out, "--manifest", man, "--size", SIZE)
+    assert res.exit_code == 2
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("npr: error: output name collision"), res.stderr
     assert str(Path("models") / "spot.obj") in lines[0] and str(Path("sub") / "spot.obj") in lines[0]
     assert not out.exists() and not man.exists()
     # collisions are checked over all inputs, even ones outside this shard
@@ -246,7 +248,7 @@ def test_scheduler_without_dask(monkeypatch, good, tmp_path):
     monkeypatch.setitem(sys.modules, "dask.distributed", None)      # import fails like a missing extra
     res = invoke(good, "--out-dir", tmp_path / "out", "--scheduler", "tcp://127.0.0.1:1")
     assert res.exit_code == 2
-    assert "the --scheduler option needs 'pip install npr[dask]'" in res.stderr
+    assert "a Dask scheduler needs 'pip install npr[dask]'" in res.stderr
 
 
 def test_dask_local_cluster(models, tmp_path):

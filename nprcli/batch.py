@@ -80,35 +80,6 @@ def expand_inputs(patterns: Iterable[str]) -> list[str]:
     return out
 
 
-def parse_shard(text: str | None) -> tuple[int, int] | None:
-    """``"I/N"`` (1-based) -> (I, N); None -> None."""
-    if text is None:
-        return None
-    try:
-        i, n = (int(v) for v in text.split("/"))
-    except ValueError:
-        raise NprError(f"shard: expected I/N, e.g. 2/8, got '{text}'") from None
-    if n < 1 or not 1 <= i <= n:
-        raise NprError(f"shard: need 1 <= I <= N, got '{text}'")
-    return i, n
-
-
-def parse_formats(text: str) -> list[str]:
-    from nprcli.drawing import FORMATS
-
-    fmts: list[str] = []
-    for f in (v.strip().lower() for v in text.split(",")):
-        if not f:
-            continue
-        if f not in FORMATS:
-            raise NprError(f"format: unknown format '{f}' (known: {', '.join(FORMATS)})")
-        if f not in fmts:
-            fmts.append(f)
-    if not fmts:
-        raise NprError("format: no format given (use svg, png, json or a comma list)")
-    return fmts
-
-
 # -------------------------------------------------------------------- plan ---
 
 @dataclass(eq=False)

@@ -13,9 +13,8 @@ import pytest
 from click.testing import CliRunner
 
 from nprcli import batch as b
-from nprcli.cli.batch import batch
+from nprcli.cli.batch import batch, parse_shard
 from nprcli.errors import NprError
-
 from tests.support import MODELS, REPO, npr, npr_command
 
 SIZE = "160x160"
@@ -79,10 +78,10 @@ def test_expand_inputs_files_folders_globs_sorted_dedup(models):
 
 
 def test_parse_shard():
-    assert b.parse_shard("1/1") == (1, 1) and b.parse_shard("3/8") == (3, 8)
+    assert parse_shard("1/1") == (1, 1) and parse_shard("3/8") == (3, 8)
     for bad in ("0/2", "3/2", "1/0", "x/2", "2", "1/2/3", "-1/2"):
         with pytest.raises(NprError, match="--shard"):
-            b.parse_shard(bad)
+            parse_shard(bad)
 
 
 def test_name_template_fields(tmp_path):

@@ -15,6 +15,36 @@ from nprcli.cli.options import floats as _floats, lines as _lines, size as _size
 from nprcli.errors import NprError
 
 
+def parse_shard(text: str | None) -> tuple[int, int] | None:
+    """``"I/N"`` (1-based) -> (I, N); None -> None."""
+    if text is None:
+        return None
+    try:
+        i, n = (int(v) for v in text.split("/"))
+    except ValueError:
+        raise NprError(f"--shard: expected I/N, e.g. 2/8, got '{text}'") from None
+    if n < 1 or not 1 <= i <= n:
+        raise NprError(f"--shard: need 1 <= I <= N, got '{text}'")
+    return i, n
+
+
+def parse_formats(text: str) -> list[str]:
+    from nprcli.drawing import FORMATS
+
+    fmts: list[str] = []
+    for f in (v.strip().lower() for v in text.split(",")):
+        if not f:
+            continue
+        if f not in FORMATS:
+            raise NprError(f"--format: unknown format '{f}' (known: {', '.join(FORMATS)})")
+        if f not in fmts:
+            fmts.append(f)
+    if not fmts:
+        raise NprError("--format: no format given (use svg, png, json or a comma list)")
+    return fmts
+
+
+
 @click.command()
 @click.argument("inputs", nargs=-1, required=True)
 @click.option("--style", default=None, help="Bundled style name or a style YAML file (see 'npr style list').")
@@ -34,10 +64,12 @@ from nprcli.errors import NprError
 @click.option("--seed", type=click.IntRange(min=0), default=None, help="Random seed for jitter (default 0).")
 @click.option("--view", callback=_floats(2), help="AZ,EL in degrees: orbit about each model's centre.")
 @click.option("--up", callback=_floats(3), default="0,1,0", show_default=True, help="Up vector X,Y,Z.")
-@click.option("--fov", type=click.FloatRange(0.01, 179), default=30.0, show_default=True, help="Vertical field of view, degrees.")
+@click.option("--fov", type=click.FloatRange(0.01, 179), default=30.0, show_default=True,
+              help="Vertical field of view, degrees.")
 @click.option("--ortho", is_flag=True, help="Orthographic camera.")
 @click.option("--size", callback=_size, help="Image size WxH in pixels (default 1024x1024).")
-@click.option("--margin", type=click.FloatRange(0, 0.45), default=None, help="Margin as a fraction of the image (default 0.05).")
+@click.option("--margin", type=click.FloatRange(0, 0.45), default=None,
+              help="Margin as a fraction of the image (default 0.05).")
 @click.option("--lines", callback=_lines, help="Comma list of line types, e.g. contour,crease (overrides the style).")
 @click.option("--hidden", is_flag=True, help="Also draw hidden lines (grey, dashed, own layer).")
 def batch(inputs, style, out_dir, formats, template, jobs, manifest, skip_existing, shard, progress,
@@ -64,8 +96,8 @@ def _run(inputs, style, out_dir, formats, template, jobs, manifest, skip_existin
     from nprcli.style.schema import load_style
 
     st = load_style(style)
-    fmts = b.parse_formats(formats)
-    shard_spec = b.parse_shard(shard)
+    fmts = parse_formats(formats)
+    shard_spec = parse_shard(shard)
     paths = b.expand_inputs(inputs)
     all_jobs = b.plan(paths, out_dir, template, st.name, fmts)   # collisions over ALL inputs
     todo = b.take_shard(all_jobs, shard_spec)

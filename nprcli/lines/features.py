@@ -11,11 +11,9 @@ import numpy as np
 
 from nprcli.camera import Camera
 from nprcli.mesh.corners import CornerNormals
+from nprcli.lines.types import LINE_TYPES, TYPE_CODE  # noqa: F401  (the codes Segments.kind holds)
 from nprcli.mesh.mesh import Mesh
 
-LINE_TYPES = ("contour", "silhouette", "boundary", "crease", "intersection", "suggestive",
-              "ridge", "valley", "image-edge")
-TYPE_CODE = {name: i for i, name in enumerate(LINE_TYPES)}
 EDGE_TYPE_PRIORITY = ("silhouette", "boundary", "crease")  # an edge in several goes to the first
 
 
@@ -169,7 +167,7 @@ def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> 
         edge = mesh.face_edges[faces, k]
         ends.append((pt, nrm, edge, k))
     keys = []
-    for pt, nrm, edge, k in ends:
+    for _, _, edge, k in ends:
         own = len(mesh.edges) + 3 * faces + k               # crease edge: the far side differs
         keys.append(np.where(_smooth_edge_mask(mesh, corner_normals, edge), edge, own))
     p = np.stack([ends[0][0], ends[1][0]], axis=1)

@@ -24,7 +24,9 @@ from pathlib import Path
 from typing import Any, Optional
 
 from nprcli.errors import StyleError
+from nprcli.lines.types import LINE_TYPES
 from nprcli.style.yaml_marks import format_path, load_marked
+
 
 def _bundled_dir() -> Path:
     """The bundled styles: inside the installed package (a wheel), else the checkout's
@@ -38,8 +40,6 @@ def _bundled_dir() -> Path:
 
 BUNDLED_DIR = _bundled_dir()
 
-LINE_TYPES = ("contour", "silhouette", "boundary", "crease", "intersection",
-              "suggestive", "ridge", "valley", "image-edge")
 COLOR_NAMES = {"black": "#000000", "white": "#ffffff", "grey": "#808080", "gray": "#808080",
                "red": "#ff0000", "green": "#00ff00", "blue": "#0000ff"}
 _HEX = re.compile(r"^#([0-9a-fA-F]{3}|[0-9a-fA-F]{6})$")
@@ -133,7 +133,8 @@ class Select:
     types: list = opt(["contour", "boundary", "crease", "silhouette"], "array", "line types to draw",
                       items=Spec("enum", choices=LINE_TYPES), min_items=1)
     visibility: str = opt("visible", "enum", "which lines by visibility", choices=("visible", "hidden", "all"))
-    qi: Optional[tuple] = opt(None, "array", "inclusive quantitative-invisibility range [min, max]; overrides visibility",
+    qi: Optional[tuple] = opt(None, "array",
+                              "inclusive quantitative-invisibility range [min, max]; overrides visibility",
                               nullable=True, items=(Spec("int", min=0), Spec("int", min=0)))
 
     def _check(self):
@@ -167,7 +168,8 @@ class Pressure:
 class Distance:
     """Thickness / brightness as a function of camera distance."""
 
-    near: Optional[float] = opt(None, "float", "camera distance where the effect starts; null = nearest point of the model",
+    near: Optional[float] = opt(None, "float",
+                                "camera distance where the effect starts; null = nearest point of the model",
                                 nullable=True, min=0)
     far: Optional[float] = opt(None, "float", "camera distance where it ends; null = farthest point of the model",
                                nullable=True, min=0)

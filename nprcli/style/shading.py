@@ -324,12 +324,3 @@ def order_for_plotter(marks: list[Mark]) -> list[Mark]:
             out.append(m)
         pos = out[-1].xy[-1]
     return out
-
-
-def travel_length(marks: list[Mark]) -> float:
-    """Pen-up distance between consecutive marks, px."""
-    pos, total = np.zeros(2), 0.0
-    for m in marks:
-        total += float(np.hypot(*(m.xy[0] - pos)))
-        pos = m.xy[-1]
-    return total

@@ -1,11 +1,11 @@
-"""Bad input through the real CLI: one-line errors naming the file, no traceback, exit != 0,
-and outputs that already exist are left byte-identical."""
+"""Bad input through the real CLI (in process): one-line errors naming the file, no traceback,
+exit != 0, and outputs that already exist are left byte-identical."""
 
 from __future__ import annotations
 
 import pytest
 
-from conftest import assert_one_line_error, icosphere, run_npr, trimesh_parts, write_obj
+from tests.support import assert_one_line_error, icosphere, npr, trimesh_parts, write_obj
 
 PRECIOUS = b"<svg>previous render, must survive</svg>\n"
 
@@ -56,10 +56,10 @@ def test_bad_mesh(case, tmp_path):
     args = ["render", model]
     for o in outs:
         args += ["-o", o]
-    proc = run_npr(*args)
-    assert_one_line_error(proc, model.name)
-    assert proc.returncode == 2
-    assert proc.stdout == ""
+    res = npr(*args)
+    assert_one_line_error(res, model.name)
+    assert res.exit_code == 2
+    assert res.stdout == ""
     for o in outs:
         _assert_untouched(o)
 
@@ -67,8 +67,8 @@ def test_bad_mesh(case, tmp_path):
 def test_directory_as_model(tmp_path):
     out = tmp_path / "out.svg"
     out.write_bytes(PRECIOUS)
-    proc = run_npr("render", tmp_path, "-o", out)
-    assert_one_line_error(proc, str(tmp_path))
+    res = npr("render", tmp_path, "-o", out)
+    assert_one_line_error(res, str(tmp_path))
     _assert_untouched(out)
 
 
@@ -94,52 +94,52 @@ def test_bad_style(case, tmp_path, good_model):
     style.write_text(text)
     out = tmp_path / "out.svg"
     out.write_bytes(PRECIOUS)
-    proc = run_npr("render", good_model, "-o", out, "--style", style)
-    assert_one_line_error(proc, style.name)
-    assert key in proc.stderr
+    res = npr("render", good_model, "-o", out, "--style", style)
+    assert_one_line_error(res, style.name)
+    assert key in res.stderr
     _assert_untouched(out)
     # `npr style check` reports the same problem
-    chk = run_npr("style", "check", style)
+    chk = npr("style", "check", style)
     assert_one_line_error(chk, style.name)
 
 
 def test_unknown_bundled_style(tmp_path, good_model):
     out = tmp_path / "out.svg"
     out.write_bytes(PRECIOUS)
-    proc = run_npr("render", good_model, "-o", out, "--style", "no-such-style")
-    assert_one_line_error(proc, "no-such-style")
+    res = npr("render", good_model, "-o", out, "--style", "no-such-style")
+    assert_one_line_error(res, "no-such-style")
     _assert_untouched(out)
 
 
 def test_output_folder_missing(tmp_path, good_model):
     target = tmp_path / "no" / "such" / "dir" / "out.svg"
-    proc = run_npr("render", good_model, "-o", target)
-    assert_one_line_error(proc, "out.svg")
-    assert "does not exist" in proc.stderr
+    res = npr("render", good_model, "-o", target)
+    assert_one_line_error(res, "out.svg")
+    assert "does not exist" in res.stderr
     assert not target.parent.exists()
 
 
 def test_output_parent_is_a_file(tmp_path, good_model):
     blocker = tmp_path / "afile"
     blocker.write_bytes(b"x")
-    proc = run_npr("render", good_model, "-o", blocker / "out.svg")
-    assert_one_line_error(proc, "out.svg")
+    res = npr("render", good_model, "-o", blocker / "out.svg")
+    assert_one_line_error(res, "out.svg")
     assert blocker.read_bytes() == b"x"
 
 
 def test_output_folder_unwritable(tmp_path, good_model):
     """/proc refuses new files even for root, so this works whoever runs the tests."""
-    proc = run_npr("render", good_model, "-o", "/proc/npr_test_out.svg")
-    assert_one_line_error(proc, "npr_test_out.svg")
-    assert "cannot write" in proc.stderr
+    res = npr("render", good_model, "-o", "/proc/npr_test_out.svg")
+    assert_one_line_error(res, "npr_test_out.svg")
+    assert "cannot write" in res.stderr
 
 
 def test_one_bad_output_writes_nothing(tmp_path, good_model):
     """A bad second output name is refused before anything is written."""
     first = tmp_path / "first.svg"
     first.write_bytes(PRECIOUS)
-    proc = run_npr("render", good_model, "-o", first, "-o", tmp_path / "second.txt")
-    assert_one_line_error(proc, "second.txt")
+    res = npr("render", good_model, "-o", first, "-o", tmp_path / "second.txt")
+    assert_one_line_error(res, "second.txt")
     _assert_untouched(first)
 
 
@@ -150,6 +150,6 @@ def test_one_bad_output_writes_nothing(tmp_path, good_model):
 def test_bad_camera(tmp_path, good_model, args, name):
     out = tmp_path / "out.svg"
     out.write_bytes(PRECIOUS)
-    proc = run_npr("render", good_model, "-o", out, *args)
-    assert_one_line_error(proc, name)
+    res = npr("render", good_model, "-o", out, *args)
+    assert_one_line_error(res, name)
     _assert_untouched(out)

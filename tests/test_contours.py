@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from conftest import icosphere, make_mesh, render_strokes, run_json, trimesh_parts, write_obj
+from tests.support import icosphere, make_mesh, npr_json, render_strokes, trimesh_parts, write_obj
 
 from nprcli.camera import Camera
 
@@ -55,7 +55,7 @@ def test_sphere_contour_perspective_in_process(sphere5_mesh):
 
 
 def test_sphere_contour_perspective_cli(sphere_obj, tmp_path):
-    doc = run_json(sphere_obj, "--eye", "0,0,4", "--target", "0,0,0", "--up", "0,1,0", "--fov", "30",
+    doc = npr_json(sphere_obj, "--eye", "0,0,4", "--target", "0,0,0", "--up", "0,1,0", "--fov", "30",
                    "--size", "1000x1000", "--lines", "contour", tmp_path=tmp_path)
     assert doc["width"] == 1000 and doc["height"] == 1000
     strokes = doc["strokes"]
@@ -84,7 +84,7 @@ def test_sphere_contour_orthographic(sphere5_mesh, eye):
 
 def test_sphere_contour_orthographic_cli(sphere_obj, tmp_path):
     # --ortho with --eye fits the extent: half height = radius / (1 - 2*margin)
-    doc = run_json(sphere_obj, "--eye", "0,0,4", "--target", "0,0,0", "--ortho", "--size", "1000x1000",
+    doc = npr_json(sphere_obj, "--eye", "0,0,4", "--target", "0,0,0", "--ortho", "--size", "1000x1000",
                    "--margin", "0.1", "--lines", "contour", tmp_path=tmp_path)
     assert len(doc["strokes"]) == 1 and doc["strokes"][0]["closed"]
     radius = 500.0 * (1 - 2 * 0.1)
@@ -171,7 +171,7 @@ def test_d_zero_octahedron_one_loop():
 
 def test_d_zero_cli_ortho_along_axis(tmp_path):
     path = write_obj(tmp_path / "ico.obj", trimesh_parts(icosphere(3)))
-    doc = run_json(path, "--eye", "0,0,5", "--target", "0,0,0", "--ortho", "--size", "500x500",
+    doc = npr_json(path, "--eye", "0,0,5", "--target", "0,0,0", "--ortho", "--size", "500x500",
                    "--lines", "contour", tmp_path=tmp_path)
     assert len(doc["strokes"]) == 1 and doc["strokes"][0]["closed"]
 

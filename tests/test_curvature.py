@@ -116,7 +116,7 @@ def test_ridge_of_a_crest():
 def test_nefertiti_speed():
     import time
 
-    from conftest import MODELS
+    from tests.support import MODELS
 
     path = MODELS / "nefertiti.obj"
     if not path.exists():

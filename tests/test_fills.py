@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import MODELS, run_npr
+from tests.support import MODELS, npr, npr_process, write_obj
 
 from nprcli.camera import Camera
 from nprcli.fills import run_fills
@@ -186,7 +186,6 @@ def test_fill_schema():
 
 @pytest.fixture(scope="module")
 def sphere_file(tmp_path_factory):
-    from conftest import write_obj
     v, f = icosphere(3)
     return write_obj(tmp_path_factory.mktemp("m") / "s.obj", [("sphere", v, f)])
 
@@ -194,8 +193,8 @@ def sphere_file(tmp_path_factory):
 @pytest.mark.parametrize("name", FILL_STYLES)
 def test_bundled_fill_style_renders(name, tmp_path, sphere_file):
     svg, png, stats = tmp_path / "o.svg", tmp_path / "o.png", tmp_path / "s.json"
-    run_npr("render", sphere_file, "-o", svg, "-o", png, "--style", name, "--size", "200x200",
-            "--stats", stats, check=True)
+    npr("render", sphere_file, "-o", svg, "-o", png, "--style", name, "--size", "200x200",
+        "--stats", stats, check=True)
     text = svg.read_text()
     assert text.rstrip().endswith("</svg>")
     ftype = load_style(name).fills[0].type
@@ -209,7 +208,7 @@ def test_bundled_fill_style_renders(name, tmp_path, sphere_file):
 
 def test_plain_style_runs_no_fill(tmp_path, sphere_file):
     stats = tmp_path / "s.json"
-    run_npr("render", sphere_file, "-o", tmp_path / "o.svg", "--size", "200x200", "--stats", stats, check=True)
+    npr("render", sphere_file, "-o", tmp_path / "o.svg", "--size", "200x200", "--stats", stats, check=True)
     st = json.loads(stats.read_text())
     assert not any(k.startswith("fill_") for k in st["stages"])
     assert "gbuffer" not in st["stages"]
@@ -217,12 +216,12 @@ def test_plain_style_runs_no_fill(tmp_path, sphere_file):
 
 @pytest.mark.parametrize("name", ["stipple", "hatch", "sketch", "toon", "engrave"])
 def test_deterministic_with_seed(name, tmp_path, sphere_file):
-    def go(tag, seed):
+    def go(tag, seed, run=npr):
         svg, png = tmp_path / f"{tag}.svg", tmp_path / f"{tag}.png"
-        run_npr("render", sphere_file, "-o", svg, "-o", png, "--style", name, "--size", "160x160",
-                "--seed", seed, check=True)
+        run("render", sphere_file, "-o", svg, "-o", png, "--style", name, "--size", "160x160",
+            "--seed", seed, check=True)
         return svg.read_bytes(), np.asarray(Image.open(png))
-    s1, p1 = go("a", 3)
+    s1, p1 = go("a", 3, npr_process)  # a process of its own: the same bytes across processes
     s2, p2 = go("b", 3)
     assert s1 == s2 and np.array_equal(p1, p2)
     if name == "stipple":
@@ -232,5 +231,5 @@ def test_deterministic_with_seed(name, tmp_path, sphere_file):
 
 def test_fill_on_a_real_model(tmp_path):
     png = tmp_path / "o.png"
-    run_npr("render", MODELS / "spot.obj", "-o", png, "--style", "hatch", "--size", "256x256", check=True)
+    npr("render", MODELS / "spot.obj", "-o", png, "--style", "hatch", "--size", "256x256", check=True)
     assert np.asarray(Image.open(png).convert("L")).std() > 20

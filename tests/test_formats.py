@@ -2,26 +2,22 @@
 and stay separate objects."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
 
-NPR = str(Path(sys.executable).parent / "npr")
+from tests.support import npr
 
 
 @pytest.mark.parametrize("ext", ["stl", "ply", "glb", "off", "obj"])
 def test_single_mesh_formats(tmp_path, ext):
     path = tmp_path / f"s.{ext}"
     trimesh.creation.icosphere(3).export(path)
-    info = json.loads(subprocess.run([NPR, "info", str(path), "--json"], capture_output=True, text=True,
-                                     check=True).stdout)
+    info = json.loads(npr("info", path, "--json", check=True).stdout)
     assert info["faces"] == 1280 and info["boundary_edges"] == 0 and info["components"] == 1
     out = tmp_path / "s.json"
-    subprocess.run([NPR, "render", str(path), "-o", str(out), "--size", "300x300"], check=True)
+    npr("render", path, "-o", out, "--size", "300x300", check=True)
     strokes = json.loads(out.read_text())["strokes"]
     assert [s["type"] for s in strokes if s["qi"] == 0] == ["contour"]
 
@@ -35,8 +31,7 @@ def test_scene_nodes_become_objects_with_transforms(tmp_path):
     scene.add_geometry(sphere, node_name="right", transform=moved)
     path = tmp_path / "two.glb"
     scene.export(path)
-    info = json.loads(subprocess.run([NPR, "info", str(path), "--json"], capture_output=True, text=True,
-                                     check=True).stdout)
+    info = json.loads(npr("info", path, "--json", check=True).stdout)
     assert sorted(o["name"] for o in info["objects"]) == ["left", "right"]
     lo, hi = np.array(info["bounding_box"])
     assert hi[0] - lo[0] == pytest.approx(5.0, abs=1e-6)   # the second copy moved by 3
@@ -45,6 +40,6 @@ def test_scene_nodes_become_objects_with_transforms(tmp_path):
 def test_garbage_stl_is_one_line(tmp_path):
     path = tmp_path / "bad.stl"
     path.write_bytes(b"solid x\n facet normal 0 0 nonsense\n")
-    r = subprocess.run([NPR, "render", str(path), "-o", str(tmp_path / "o.svg")], capture_output=True, text=True)
-    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "bad.stl" in r.stderr
+    r = npr("render", path, "-o", tmp_path / "o.svg")
+    assert r.exit_code == 2 and len(r.stderr.strip().splitlines()) == 1 and "bad.stl" in r.stderr
     assert "module" not in r.stderr

@@ -246,7 +246,8 @@ def test_edges_subprocess(tmp_path):
 
 @pytest.mark.parametrize("case", ["missing", "not_image", "bad_ext", "no_folder", "directory"])
 def test_edges_errors_one_line(tmp_path, case):
-    from conftest import assert_one_line_error
+    from nprcli.cli.edges import edges
+    from tests.support import assert_one_line_error, npr
 
     src = _disc_png(tmp_path / "disc.png")
     out, name = tmp_path / "out.png", None
@@ -261,6 +262,6 @@ def test_edges_errors_one_line(tmp_path, case):
         out = name = tmp_path / "missing_dir" / "out.png"
     else:
         src = name = tmp_path
-    proc = _run_edges_subprocess(src, "-o", out, cwd=tmp_path)
-    assert_one_line_error(proc, str(name) if case != "no_folder" else "out.png")
+    res = npr(src, "-o", out, cwd=tmp_path, command=edges)  # the command as a program of its own
+    assert_one_line_error(res, str(name) if case != "no_folder" else "out.png")
     assert not out.exists()

@@ -1,4 +1,8 @@
-"""SVG / PNG / JSON / --stats output: determinism, SVG conventions, PNG against cairosvg."""
+"""SVG / PNG / JSON / --stats output: determinism, SVG conventions, PNG against cairosvg.
+
+The CLI runs in process; where a test asks for the same bytes from two runs, the first run is a
+process of its own (the installed script), so determinism holds across processes (another hash
+seed, no state shared) and not only between calls in one."""
 
 from __future__ import annotations
 
@@ -10,23 +14,23 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import run_npr
+from tests.support import npr, npr_process
 
 SIZE = (320, 240)
 SIZE_ARG = f"{SIZE[0]}x{SIZE[1]}"
 VIEW = ("--view", "30,15")
 
 
-def _render(model, out_dir, *args, name="out"):
+def _render(model, out_dir, *args, name="out", run=npr):
     svg, png = out_dir / f"{name}.svg", out_dir / f"{name}.png"
-    run_npr("render", model, "-o", svg, "-o", png, "--size", SIZE_ARG, *VIEW, *args, check=True)
+    run("render", model, "-o", svg, "-o", png, "--size", SIZE_ARG, *VIEW, *args, check=True)
     return svg, png
 
 
 def test_svg_byte_identical_across_runs(suzanne_obj, tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     a.mkdir(), b.mkdir()
-    sa, pa = _render(suzanne_obj, a, "--style", "pencil")
+    sa, pa = _render(suzanne_obj, a, "--style", "pencil", run=npr_process)
     sb, pb = _render(suzanne_obj, b, "--style", "pencil")
     assert sa.read_bytes() == sb.read_bytes()
     assert pa.read_bytes() == pb.read_bytes()
@@ -34,8 +38,8 @@ def test_svg_byte_identical_across_runs(suzanne_obj, tmp_path):
 
 def test_json_byte_identical_across_runs(suzanne_obj, tmp_path):
     a, b = tmp_path / "a.json", tmp_path / "b.json"
-    for p in (a, b):
-        run_npr("render", suzanne_obj, "-o", p, "--size", SIZE_ARG, *VIEW, check=True)
+    for p, run in ((a, npr_process), (b, npr)):
+        run("render", suzanne_obj, "-o", p, "--size", SIZE_ARG, *VIEW, check=True)
     assert a.read_bytes() == b.read_bytes()
 
 
@@ -104,7 +108,7 @@ def test_png_matches_cairosvg(suzanne_obj, tmp_path, style):
 
 def test_png_decodes_with_ink_and_size(small_sphere_obj, tmp_path):
     png = tmp_path / "s.png"
-    run_npr("render", small_sphere_obj, "-o", png, "--size", "200x150", check=True)
+    npr("render", small_sphere_obj, "-o", png, "--size", "200x150", check=True)
     img = Image.open(png)
     img.load()
     assert img.format == "PNG" and img.size == (200, 150)
@@ -118,10 +122,10 @@ def test_png_decodes_with_ink_and_size(small_sphere_obj, tmp_path):
 
 def test_seed_sketchy(suzanne_obj, tmp_path):
     outs = {}
-    for tag, seed in (("a", 7), ("b", 7), ("c", 8)):
+    for tag, seed, run in (("a", 7, npr_process), ("b", 7, npr), ("c", 8, npr)):
         p = tmp_path / f"{tag}.svg"
-        run_npr("render", suzanne_obj, "-o", p, "--size", SIZE_ARG, *VIEW, "--style", "sketchy",
-                "--seed", seed, check=True)
+        run("render", suzanne_obj, "-o", p, "--size", SIZE_ARG, *VIEW, "--style", "sketchy",
+            "--seed", seed, check=True)
         outs[tag] = p.read_bytes()
     assert outs["a"] == outs["b"]
     assert outs["a"] != outs["c"]
@@ -132,8 +136,8 @@ def test_seed_sketchy(suzanne_obj, tmp_path):
 
 def test_seed_without_jitter_is_irrelevant_to_geometry(suzanne_obj, tmp_path):
     a, b = tmp_path / "a.svg", tmp_path / "b.svg"
-    run_npr("render", suzanne_obj, "-o", a, "--size", SIZE_ARG, *VIEW, "--seed", "1", check=True)
-    run_npr("render", suzanne_obj, "-o", b, "--size", SIZE_ARG, *VIEW, "--seed", "2", check=True)
+    npr("render", suzanne_obj, "-o", a, "--size", SIZE_ARG, *VIEW, "--seed", "1", check=True)
+    npr("render", suzanne_obj, "-o", b, "--size", SIZE_ARG, *VIEW, "--seed", "2", check=True)
     strip = lambda p: p.read_bytes().split(b"</metadata>", 1)[1]
     assert strip(a) == strip(b)
 
@@ -143,8 +147,8 @@ REQUIRED_COUNTS = ("faces", "contour_segments", "intersections", "elementary_seg
 
 def test_stats_stdout(suzanne_obj, tmp_path):
     out = tmp_path / "s.svg"
-    proc = run_npr("render", suzanne_obj, "-o", out, "--size", SIZE_ARG, "--stats", "-", check=True)
-    stats = json.loads(proc.stdout)
+    res = npr("render", suzanne_obj, "-o", out, "--size", SIZE_ARG, "--stats", "-", check=True)
+    stats = json.loads(res.stdout)
     assert set(stats) >= {"stages", "counts"}
     for k in REQUIRED_COUNTS:
         assert k in stats["counts"], k
@@ -158,8 +162,8 @@ def test_stats_stdout(suzanne_obj, tmp_path):
 
 def test_stats_file(suzanne_obj, tmp_path):
     out, st = tmp_path / "s.json", tmp_path / "stats.json"
-    proc = run_npr("render", suzanne_obj, "-o", out, "--size", SIZE_ARG, "--stats", st, check=True)
-    assert proc.stdout == ""
+    res = npr("render", suzanne_obj, "-o", out, "--size", SIZE_ARG, "--stats", st, check=True)
+    assert res.stdout == ""
     stats = json.loads(st.read_text())
     for k in REQUIRED_COUNTS:
         assert k in stats["counts"]

@@ -1,4 +1,5 @@
-"""Every shared model renders through the CLI to SVG, PNG and JSON; info and style commands."""
+"""Every shared model renders through the CLI (in process) to SVG, PNG and JSON; info and style
+commands."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import pytest
 import trimesh
 from PIL import Image
 
-from conftest import MODELS, icosphere, run_npr, trimesh_parts, write_obj
+from tests.support import MODELS, REPO, icosphere, npr, trimesh_parts, write_obj
 
 MODEL_FILES = sorted(p for p in MODELS.iterdir() if p.suffix.lower() in
                      {".obj", ".off", ".ply", ".stl", ".glb", ".gltf"}) if MODELS.is_dir() else []
@@ -23,9 +24,9 @@ def test_models_folder_present():
 @pytest.mark.parametrize("model", MODEL_FILES, ids=[p.name for p in MODEL_FILES])
 def test_model_renders_all_formats(model, tmp_path):
     svg, png, js = tmp_path / "o.svg", tmp_path / "o.png", tmp_path / "o.json"
-    proc = run_npr("render", model, "-o", svg, "-o", png, "-o", js, "--size", "400x400")
-    assert proc.returncode == 0, proc.stderr
-    assert proc.stderr == ""
+    res = npr("render", model, "-o", svg, "-o", png, "-o", js, "--size", "400x400")
+    assert res.exit_code == 0, res.stderr
+    assert res.stderr == ""
     text = svg.read_text()
     assert text.startswith("<?xml") and text.rstrip().endswith("</svg>")
     assert "<polyline" in text or "<polygon" in text or "<path" in text
@@ -49,8 +50,8 @@ def test_model_renders_all_formats(model, tmp_path):
 
 
 def test_info_teapot_text():
-    proc = run_npr("info", MODELS / "teapot.obj", check=True)
-    out = proc.stdout
+    res = npr("info", MODELS / "teapot.obj", check=True)
+    out = res.stdout
     for key in ("faces:", "components:", "boundary_edges:"):
         assert key in out, out
     vals = dict(line.split(": ", 1) for line in out.splitlines() if ": " in line and not line.startswith(" "))
@@ -60,45 +61,45 @@ def test_info_teapot_text():
 
 
 def test_info_teapot_json():
-    proc = run_npr("info", MODELS / "teapot.obj", "--json", check=True)
-    data = json.loads(proc.stdout)
+    res = npr("info", MODELS / "teapot.obj", "--json", check=True)
+    data = json.loads(res.stdout)
     assert data["faces"] > 6000 and data["components"] >= 3 and data["boundary_edges"] > 0
     assert data["seams_welded"] > 0  # 403 duplicate vertices
     assert len(data["bounding_box"]) == 2
 
 
 def test_style_list_has_pencil():
-    proc = run_npr("style", "list", check=True)
-    names = [line.split()[0] for line in proc.stdout.splitlines() if line.strip()]
+    res = npr("style", "list", check=True)
+    names = [line.split()[0] for line in res.stdout.splitlines() if line.strip()]
     assert "pencil" in names
     assert {"default", "ink", "technical", "sketchy"} <= set(names)
 
 
 def test_style_schema_is_json():
-    proc = run_npr("style", "schema", check=True)
-    schema = json.loads(proc.stdout)
+    res = npr("style", "schema", check=True)
+    schema = json.loads(res.stdout)
     assert isinstance(schema, dict)
     assert "properties" in schema or "$defs" in schema or "definitions" in schema
 
 
 def test_style_check_pencil():
-    proc = run_npr("style", "check", "styles/pencil.yaml")
-    assert proc.returncode == 0, proc.stderr
-    assert "ok" in proc.stdout
+    res = npr("style", "check", "styles/pencil.yaml", cwd=REPO)
+    assert res.exit_code == 0, res.stderr
+    assert "ok" in res.stdout
 
 
 def test_style_show_pencil():
-    proc = run_npr("style", "show", "pencil", check=True)
-    assert "line_sets" in proc.stdout
+    res = npr("style", "show", "pencil", check=True)
+    assert "line_sets" in res.stdout
 
 
 def test_closed_mesh_boundary_only_renders_empty(tmp_path):
     """A closed sphere has no boundary: `--lines boundary` is an empty drawing, not a crash."""
     model = write_obj(tmp_path / "ball.obj", trimesh_parts(icosphere(2)))
     js, svg = tmp_path / "o.json", tmp_path / "o.svg"
-    proc = run_npr("render", model, "-o", js, "-o", svg, "--lines", "boundary", "--size", "200x200")
-    assert "Traceback" not in proc.stderr, proc.stderr[-600:]
-    assert proc.returncode == 0, proc.stderr[-600:]
+    res = npr("render", model, "-o", js, "-o", svg, "--lines", "boundary", "--size", "200x200")
+    assert "Traceback" not in res.stderr, res.stderr[-600:]
+    assert res.exit_code == 0, res.stderr[-600:]
     assert json.loads(js.read_text())["strokes"] == []
 
 
@@ -111,9 +112,9 @@ def test_tiny_polyhedra_render(tmp_path, name, mesh):
     """Tiny meshes whose every edge is a sharp crease must still render their edges."""
     model = write_obj(tmp_path / f"{name}.obj", trimesh_parts(mesh()))
     js = tmp_path / "o.json"
-    proc = run_npr("render", model, "-o", js, "--size", "200x200")
-    assert "Traceback" not in proc.stderr, proc.stderr[-600:]
-    assert proc.returncode == 0, proc.stderr[-600:]
+    res = npr("render", model, "-o", js, "--size", "200x200")
+    assert "Traceback" not in res.stderr, res.stderr[-600:]
+    assert res.exit_code == 0, res.stderr[-600:]
     strokes = json.loads(js.read_text())["strokes"]
     kinds = {s["type"] for s in strokes if s["qi"] == 0}
     assert kinds & {"crease", "silhouette"}, f"no edge lines drawn, only {kinds}"
@@ -122,15 +123,16 @@ def test_tiny_polyhedra_render(tmp_path, name, mesh):
 def test_npr_models_env(tmp_path, monkeypatch):
     """NPR_MODELS points the suite at another models folder."""
     import importlib
-    import conftest
+
+    from tests import support
 
     monkeypatch.setenv("NPR_MODELS", str(tmp_path))
     try:
-        importlib.reload(conftest)
-        assert conftest.MODELS == tmp_path
+        importlib.reload(support)
+        assert support.MODELS == tmp_path
     finally:
         monkeypatch.delenv("NPR_MODELS")
-        importlib.reload(conftest)
+        importlib.reload(support)
 
 
 @pytest.mark.parametrize("view", [(35.0, 20.0), (0.0, 0.0), (-60.0, 40.0)])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import MODELS
+from tests.support import MODELS
 from nprcli.camera import Camera, orbit_camera
 from nprcli.lines.features import silhouette_edges
 from nprcli.mesh.shapes import as_mesh, icosphere, torus

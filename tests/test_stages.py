@@ -1,27 +1,23 @@
 """Simulate only what the style calls for: `--stats` shows which stages and modifiers ran."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-NPR = str(Path(sys.executable).parent / "npr")
-DATA = Path(__file__).parent / "data"
+from tests.support import DATA, npr
 
 OPTIONAL_COUNTS = ("lighting_evaluations", "depth_evaluations", "random_streams")
 
 
 def stats_for(tmp_path, style_text=None, *args):
-    cmd = [NPR, "render", str(DATA / "suzanne.obj"), "-o", str(tmp_path / "o.svg"), "--size", "300x300",
+    cmd = ["render", str(DATA / "suzanne.obj"), "-o", str(tmp_path / "o.svg"), "--size", "300x300",
            "--stats", "-", *args]
     if style_text is not None:
         style = tmp_path / "s.yaml"
         style.write_text(style_text)
         cmd += ["--style", str(style)]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr
+    r = npr(*cmd)
+    assert r.exit_code == 0, r.stderr
     return json.loads(r.stdout)
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import assert_one_line_error, run_npr
+from tests.support import assert_one_line_error, npr, npr_process
 from nprcli.marks import textures as stx
 from nprcli.errors import NprError, StyleError
 from nprcli.output.png import rasterize
@@ -179,8 +179,8 @@ def test_missing_texture_file(tmp_path):
 def test_missing_texture_file_cli(tmp_path, small_sphere_obj):
     style = tmp_path / "s.yaml"
     style.write_text("line_sets:\n  - texture: {type: image, file: missing-grain.png}\n")
-    proc = run_npr("render", small_sphere_obj, "-o", tmp_path / "o.png", "--style", style, "--size", "64x64")
-    assert_one_line_error(proc, "missing-grain.png")
+    res = npr("render", small_sphere_obj, "-o", tmp_path / "o.png", "--style", style, "--size", "64x64")
+    assert_one_line_error(res, "missing-grain.png")
 
 
 # ------------------------------------------------------------------- output ---
@@ -231,10 +231,11 @@ def test_same_seed_same_pixels_and_bytes(tmp_path, small_sphere_obj):
                      "    texture: {type: pencil}\n"
                      "    stroke_shape: {type: turning, angle: 40, randomness: 0.5}\n")
     outs = {}
-    for name, seed in (("a", 3), ("b", 3), ("c", 4)):
+    # "a" in a process of its own: the same seed gives the same bytes across processes
+    for name, seed, run in (("a", 3, npr_process), ("b", 3, npr), ("c", 4, npr)):
         png, svg = tmp_path / f"{name}.png", tmp_path / f"{name}.svg"
-        run_npr("render", small_sphere_obj, "-o", png, "-o", svg, "--style", style, "--size", "160x160",
-                "--seed", seed, check=True)
+        run("render", small_sphere_obj, "-o", png, "-o", svg, "--style", style, "--size", "160x160",
+            "--seed", seed, check=True)
         outs[name] = (np.asarray(Image.open(png)), svg.read_bytes())
     np.testing.assert_array_equal(outs["a"][0], outs["b"][0])
     assert outs["a"][1] == outs["b"][1]
@@ -248,7 +249,7 @@ def test_bundled_stroke_styles(name, tmp_path, small_sphere_obj):
     s = load_style(name)
     assert any(ls.texture is not None for ls in s.line_sets)
     png = tmp_path / "o.png"
-    run_npr("render", small_sphere_obj, "-o", png, "-o", tmp_path / "o.svg", "--style", name,
-            "--size", "128x128", check=True)
+    npr("render", small_sphere_obj, "-o", png, "-o", tmp_path / "o.svg", "--style", name,
+        "--size", "128x128", check=True)
     a = np.asarray(Image.open(png).convert("L"))
     assert (a < 100).sum() > 50

@@ -11,7 +11,7 @@ from nprcli.mesh.curvature import LINE_SMOOTH, vertex_curvatures
 from nprcli.lines.features import TYPE_CODE
 from nprcli.lines.suggestive import SC_MIN_LENGTH_PX, radial_curvature, suggestive_segments
 
-from conftest import MODELS  # noqa: E402  (../shared/models or $NPR_MODELS)
+from tests.support import MODELS  # ../shared/models or $NPR_MODELS
 VIEWS = [(0, 0), (35, 20), (120, -40), (200, 70), (300, 10)]
 
 

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import run_npr
+from tests.support import npr, npr_process
 from nprcli.style.schema import StrokeShape, parse_style
 from nprcli.marks.turning import (LEFT, RIGHT, STRAIGHT, apply_turning, choose, classify, left_normal,
                             shape_polyline, subdivide)
@@ -111,9 +111,10 @@ def test_curves_in_svg_polylines_and_png(tmp_path, small_sphere_obj):
                      "    stroke_shape: {type: turning, angle: 45, randomness: 0.3, bulge: 0.2}\n")
     plain = tmp_path / "p.yaml"
     plain.write_text("line_sets:\n  - thickness: 2\n    simplify: 2\n")
-    for name, st in (("a", style), ("b", style), ("p", plain)):
-        run_npr("render", small_sphere_obj, "-o", tmp_path / f"{name}.svg", "-o", tmp_path / f"{name}.png",
-                "--style", st, "--size", "200x200", "--seed", 1, check=True)
+    # "a" in a process of its own: the same seed gives the same bytes across processes
+    for name, st, run in (("a", style, npr_process), ("b", style, npr), ("p", plain, npr)):
+        run("render", small_sphere_obj, "-o", tmp_path / f"{name}.svg", "-o", tmp_path / f"{name}.png",
+            "--style", st, "--size", "200x200", "--seed", 1, check=True)
     a, p = (tmp_path / "a.svg").read_text(), (tmp_path / "p.svg").read_text()
     assert a == (tmp_path / "b.svg").read_text()
     assert "<polyline" in a or "<polygon" in a  # constant width: plotter-friendly polylines

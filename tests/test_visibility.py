@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from conftest import (icosphere, make_mesh, render_strokes, run_json, run_npr, stroke_length,
-                      trimesh_parts, write_obj)
+from tests.support import (icosphere, make_mesh, npr, npr_json, render_strokes, stroke_length, trimesh_parts,
+                           write_obj)
 
 from nprcli.camera import Camera, orbit_camera
 
@@ -192,7 +192,7 @@ def test_torus_elevations(torus_mesh, elevation):
 def test_torus_side_on_cli(tmp_path):
     t = trimesh.creation.torus(major_radius=1.0, minor_radius=0.35)
     path = write_obj(tmp_path / "torus.obj", trimesh_parts(t))
-    doc = run_json(path, "--view", "0,0", "--up", "0,0,1", "--size", "300x300", tmp_path=tmp_path)
+    doc = npr_json(path, "--view", "0,0", "--up", "0,0,1", "--size", "300x300", tmp_path=tmp_path)
     assert doc["strokes"]
     for s in doc["strokes"]:
         assert all(math.isfinite(v) for pt in s["points"] for v in pt)
@@ -325,7 +325,7 @@ def two_sphere_obj(tmp_path_factory):
 
 
 def test_json_qi_for_every_stroke(two_sphere_obj, tmp_path):
-    doc = run_json(two_sphere_obj, "--eye", "0,0,10", "--target", "0,0,-1", "--size", "400x400",
+    doc = npr_json(two_sphere_obj, "--eye", "0,0,10", "--target", "0,0,-1", "--size", "400x400",
                    "--hidden", tmp_path=tmp_path)
     assert doc["strokes"]
     for s in doc["strokes"]:
@@ -339,8 +339,8 @@ def test_json_qi_for_every_stroke(two_sphere_obj, tmp_path):
 
 def test_hidden_flag_svg_second_dashed_layer(two_sphere_obj, tmp_path):
     out = tmp_path / "h.svg"
-    run_npr("render", two_sphere_obj, "-o", out, "--eye", "0,0,10", "--target", "0,0,-1",
-            "--size", "400x400", "--hidden", check=True)
+    npr("render", two_sphere_obj, "-o", out, "--eye", "0,0,10", "--target", "0,0,-1",
+        "--size", "400x400", "--hidden", check=True)
     svg = out.read_text()
     groups = re.findall(r'<g id="(layer\d+)" inkscape:groupmode="layer"[^>]*>(.*?)</g>', svg, re.S)
     assert len(groups) >= 2, svg[:500]
@@ -355,6 +355,6 @@ def test_hidden_flag_svg_second_dashed_layer(two_sphere_obj, tmp_path):
         assert np.median(lengths) < 6.0, np.median(lengths)  # dash 4 px, gap 3 px
     # the default run (no --hidden) has no such layer
     plain = tmp_path / "p.svg"
-    run_npr("render", two_sphere_obj, "-o", plain, "--eye", "0,0,10", "--target", "0,0,-1",
-            "--size", "400x400", check=True)
+    npr("render", two_sphere_obj, "-o", plain, "--eye", "0,0,10", "--target", "0,0,-1",
+        "--size", "400x400", check=True)
     assert plain.read_text().count('inkscape:groupmode="layer"') == len(groups) - 1

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import run_npr, write_obj
+from tests.support import npr, write_obj
 from nprcli.camera import Camera
 from nprcli.mesh.mesh import Mesh
 from nprcli.mesh.load import load_objects
@@ -52,8 +52,8 @@ def dirty(tmp_path_factory):
 
 
 def test_info_counts(dirty):
-    proc = run_npr("info", dirty, "--json", check=True)
-    doc = json.loads(proc.stdout)
+    res = npr("info", dirty, "--json", check=True)
+    doc = json.loads(res.stdout)
     got = {k: doc[k] for k in EXPECTED_INFO}
     assert got == EXPECTED_INFO
     assert doc["objects"] == [{"name": "dirty", "faces": 321}]
@@ -64,7 +64,7 @@ def test_render_cli_no_nan(dirty, tmp_path):
     coordinate finite. The outline folds back onto itself in the image (the sliver is 1e-3 high,
     under 0.1 px: below the coincidence tolerance, so parts may be drawn more than once)."""
     out = tmp_path / "d.json"
-    run_npr("render", dirty, "-o", out, "--view", "30,20", "--size", "400x300", "--hidden", check=True)
+    npr("render", dirty, "-o", out, "--view", "30,20", "--size", "400x300", "--hidden", check=True)
     doc = json.loads(out.read_text())
     for s in doc["strokes"]:
         assert np.isfinite(np.asarray(s["points"], float)).all()
@@ -121,13 +121,13 @@ def test_every_face_degenerate_cli(tmp_path):
     'npr: error:' line naming the file, never an internal error."""
     path = tmp_path / "alldeg.obj"
     path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 1 2\nf 2 3 3\n")
-    doc = json.loads(run_npr("info", path, "--json", check=True).stdout)
+    doc = json.loads(npr("info", path, "--json", check=True).stdout)
     assert (doc["faces"], doc["degenerate_faces_dropped"]) == (0, 2)
     out = tmp_path / "alldeg.json"
-    proc = run_npr("render", path, "-o", out)
-    assert "internal error" not in proc.stderr, proc.stderr
-    if proc.returncode == 0:
+    res = npr("render", path, "-o", out)
+    assert "internal error" not in res.stderr, res.stderr
+    if res.exit_code == 0:
         assert json.loads(out.read_text())["strokes"] == []
     else:
-        lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
-        assert len(lines) == 1 and lines[0].startswith("npr: error:") and str(path) in lines[0], proc.stderr
+        lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+        assert len(lines) == 1 and lines[0].startswith("npr: error:") and str(path) in lines[0], res.stderr

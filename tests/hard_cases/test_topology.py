@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import run_npr, write_obj
+from tests.support import npr, write_obj
 from nprcli.camera import Camera
 from nprcli.mesh.shapes import icosphere
 
@@ -129,7 +129,7 @@ def test_nonmanifold_fins_info(tmp_path):
     """npr info: one non-manifold edge, 6 boundary edges, 3 faces, nothing dropped."""
     v, f = _fins()
     path = write_obj(tmp_path / "fins.obj", [("fins", v, f)])
-    doc = json.loads(run_npr("info", path, "--json", check=True).stdout)
+    doc = json.loads(npr("info", path, "--json", check=True).stdout)
     assert (doc["faces"], doc["nonmanifold_edges"], doc["boundary_edges"]) == (3, 1, 6)
     assert doc["degenerate_faces_dropped"] == doc["duplicate_faces_dropped"] == 0
 

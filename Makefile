@@ -3,7 +3,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test bench golden clean
+.PHONY: install demo test bench clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -19,8 +19,16 @@ demo: $(STAMP)
 	$(BIN)/npr render samples/spot.obj -o samples/out/spot.svg -o samples/out/spot.png --style pencil --view 120,15
 	@echo "wrote samples/out/spot.svg and samples/out/spot.png"
 
+# ruff, pytest and the wheel check (.ci/wheel_check.sh, beside pytest on the second core) all
+# run; the target fails if any of them fails.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	@status=0; log=$$(mktemp); \
+	bash .ci/wheel_check.sh $(BIN)/python > $$log 2>&1 & wheel=$$!; \
+	trap 'kill $$wheel 2>/dev/null; rm -f $$log' INT TERM; \
+	echo "ruff check ."; $(BIN)/ruff check . || status=1; \
+	echo "pytest -q"; $(BIN)/python -m pytest -q || status=1; \
+	wait $$wheel || status=1; cat $$log; rm -f $$log; \
+	exit $$status
 
 bench: $(STAMP)
 	$(BIN)/python -m compileall -q nprcli  # byte-compiled once, even where PYTHONDONTWRITEBYTECODE is set

@@ -50,8 +50,8 @@ def end_to_end() -> None:
 
 def sweep_vs_brute() -> None:
     from nprcli.camera import orbit_camera
-    from nprcli.mesh.mesh import Mesh
     from nprcli.mesh.load import load_objects
+    from nprcli.mesh.mesh import Mesh
     from nprcli.pipeline import Pipeline
     from nprcli.visibility.sweep import find_intersections
 
@@ -79,8 +79,8 @@ def sweep_vs_brute() -> None:
 
 def ray_throughput() -> None:
     from nprcli.camera import orbit_camera
-    from nprcli.mesh.mesh import Mesh
     from nprcli.mesh.load import load_objects
+    from nprcli.mesh.mesh import Mesh
     from nprcli.visibility.raycast import RayCaster
 
     print("## Embree ray throughput (bunny, rays from the eye toward random surface points)")

@@ -55,11 +55,11 @@ def edges_svg(lines, width: int, height: int, stroke_width: float = 1.0) -> str:
            f'viewBox="0 0 {width} {height}">',
            f'<g fill="none" stroke="#000000" stroke-width="{fmt_num(stroke_width)}" '
            'stroke-linecap="round" stroke-linejoin="round">']
-    for l in lines:
-        pts = " ".join(f"{fmt_num(x)},{fmt_num(y)}" for x, y in l)
-        closed = len(l) > 3 and abs(l[0][0] - l[-1][0]) < 1e-9 and abs(l[0][1] - l[-1][1]) < 1e-9
+    for line in lines:
+        pts = " ".join(f"{fmt_num(x)},{fmt_num(y)}" for x, y in line)
+        closed = len(line) > 3 and abs(line[0][0] - line[-1][0]) < 1e-9 and abs(line[0][1] - line[-1][1]) < 1e-9
         if closed:
-            pts = " ".join(f"{fmt_num(x)},{fmt_num(y)}" for x, y in l[:-1])
+            pts = " ".join(f"{fmt_num(x)},{fmt_num(y)}" for x, y in line[:-1])
             out.append(f'<polygon points="{pts}"/>')
         else:
             out.append(f'<polyline points="{pts}"/>')
@@ -72,9 +72,9 @@ def edges_json(lines, width: int, height: int, meta: dict) -> str:
     import numpy as np
 
     strokes = []
-    for l in lines:
-        closed = bool(len(l) > 3 and np.allclose(l[0], l[-1]))
-        pts = np.round(np.asarray(l, np.float64), 4)
+    for line in lines:
+        closed = bool(len(line) > 3 and np.allclose(line[0], line[-1]))
+        pts = np.round(np.asarray(line, np.float64), 4)
         pts[pts == 0] = 0.0
         strokes.append({"type": "image-edge", "qi": 0, "closed": closed, "points": pts.tolist()})
     return json.dumps({"width": width, "height": height, "meta": meta, "strokes": strokes},
@@ -96,8 +96,8 @@ def run_edges(image: str, outputs: list[tuple[str, str]], threshold: float, sigm
               invert: bool = False, min_points: int = 3) -> dict:
     """Detect, trace and write every output atomically. Returns counts."""
     from nprcli import __version__
-    from nprcli.output.atomic import write_atomic
     from nprcli.lines.image_edges import detect_edges
+    from nprcli.output.atomic import write_atomic
 
     arr = load_image(image)
     if arr.ndim < 2 or arr.shape[0] < 2 or arr.shape[1] < 2:

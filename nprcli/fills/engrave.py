@@ -11,9 +11,10 @@ a sawtooth in [0, 1) that is 0 on every plane of the family. The distance to the
 plane, d_i = 2 min(b_i, 1 - b_i) in [0, 1], is thresholded (the post-process): family i inks
 where d_i < tau = strength · darkness (a line of width tau · a_i centred on each plane, at most
 3 x ``thickness`` px on screen). Families combine by product (paper white left = the product of
-(1 - ink_i)) or max (ink = the largest ink_i); both give crossing hatches. The darkness weighting (1 - brightness) makes lines thin to nothing in
-lit areas and swell in shadow, as on a copper plate. PNG: per pixel, the threshold anti-aliased
-over one pixel with the image-space gradient.
+(1 - ink_i)) or max (ink = the largest ink_i); both give crossing hatches. The darkness
+weighting (1 - brightness) makes lines thin to nothing in lit areas and swell in shadow, as on a
+copper plate. PNG: per pixel, the threshold anti-aliased over one pixel with the image-space
+gradient.
 
 SVG: the plane sections themselves, traced as polylines on the visible surface by marching
 squares on sin(pi f_i / a_i) over the G-buffer points (zero on every plane; cells across depth or

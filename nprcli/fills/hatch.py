@@ -129,7 +129,8 @@ def hatch_lines(fill, ctx):
     caster = pipe.ray_caster
     p, f = particles(fill, ctx)
     n = _interp_normal(pipe, f, p)
-    bright = fill.ambient_tone + (1 - fill.ambient_tone) * np.clip(np.einsum("ij,ij->i", n, _light(pipe, fill, p)), 0, 1)
+    lit = np.clip(np.einsum("ij,ij->i", n, _light(pipe, fill, p)), 0, 1)
+    bright = fill.ambient_tone + (1 - fill.ambient_tone) * lit
     dark = np.clip(1 - bright, 0, 1) ** fill.gamma
     coin = np.random.default_rng([int(ctx.seed), ctx.index, 7]).uniform(size=len(p))  # own stream
     keep = (bright <= fill.bright) & (coin < dark)

@@ -165,7 +165,8 @@ def _junction_pairs(seg: Segments, order: np.ndarray, gid: np.ndarray, counts: n
         for k in np.lexsort((np.maximum(ends[i], ends[j]), np.minimum(ends[i], ends[j]), dd)).tolist():
             if not (taken[i[k]] or taken[j[k]]):
                 taken[i[k]] = taken[j[k]] = True
-                out_a.append(ends[i[k]]); out_b.append(ends[j[k]])
+                out_a.append(ends[i[k]])
+                out_b.append(ends[j[k]])
     return np.array(out_a, np.int64), np.array(out_b, np.int64)
 
 
@@ -217,8 +218,10 @@ def clip_polylines(pl: Polylines, planes: np.ndarray) -> Polylines:
     for c in range(len(pl)):
         a, b = pl.offsets[c], pl.offsets[c + 1]
         if inside[a:b].all():
-            out_pts.append(pl.points[a:b]); out_nrm.append(pl.normals[a:b])
-            out_seg.append(pl.piece_seg[po[c]:po[c + 1]]); out_closed.append(pl.closed[c])
+            out_pts.append(pl.points[a:b])
+            out_nrm.append(pl.normals[a:b])
+            out_seg.append(pl.piece_seg[po[c]:po[c + 1]])
+            out_closed.append(pl.closed[c])
             out_kind.append(pl.kind[c])
             continue
         run_p, run_n, run_s = [], [], []
@@ -228,10 +231,14 @@ def clip_polylines(pl: Polylines, planes: np.ndarray) -> Polylines:
 
         def flush():
             if len(run_s):
-                out_pts.append(np.array(run_p)); out_nrm.append(np.array(run_n))
-                out_seg.append(np.array(run_s, np.int64)); out_closed.append(False)
+                out_pts.append(np.array(run_p))
+                out_nrm.append(np.array(run_n))
+                out_seg.append(np.array(run_s, np.int64))
+                out_closed.append(False)
                 out_kind.append(pl.kind[c])
-            run_p.clear(); run_n.clear(); run_s.clear()
+            run_p.clear()
+            run_n.clear()
+            run_s.clear()
 
         for i in range(a, b - 1):
             h0, h1 = h[i], h[i + 1]
@@ -251,8 +258,10 @@ def clip_polylines(pl: Polylines, planes: np.ndarray) -> Polylines:
             n0, n1 = pl.normals[i], pl.normals[i + 1]
             if lo > 0 or not run_s:
                 flush()
-                run_p.append(p0 + lo * (p1 - p0)); run_n.append(n0 + lo * (n1 - n0))
-            run_p.append(p0 + hi * (p1 - p0)); run_n.append(n0 + hi * (n1 - n0))
+                run_p.append(p0 + lo * (p1 - p0))
+                run_n.append(n0 + lo * (n1 - n0))
+            run_p.append(p0 + hi * (p1 - p0))
+            run_n.append(n0 + hi * (n1 - n0))
             run_s.append(pl.piece_seg[po[c] + i - a])
             if hi < 1:
                 flush()

@@ -86,9 +86,9 @@ def cross_pairs(lo, hi, ids_a, ids_b, origin, cell):
     kb, ob = kb[order], ob[order]
     start = np.searchsorted(kb, ka, side="left")
     n = np.searchsorted(kb, ka, side="right") - start
-    for f, l in _chunks(n):
-        c = n[f:l]
-        i = np.repeat(np.arange(f, l), c)
+    for f, g in _chunks(n):
+        c = n[f:g]
+        i = np.repeat(np.arange(f, g), c)
         j = start[i] + (np.arange(len(i)) - np.repeat(np.cumsum(c) - c, c))
         yield _keep(lo, hi, ids_a[oa[i]], ids_b[ob[j]], ka[i], origin, cell)
 
@@ -110,9 +110,9 @@ def self_pairs(lo, hi, ids, origin, cell, pad: float = 0.0, faces=None):
     start = np.flatnonzero(new)
     size = np.diff(np.concatenate([start, [len(owner)]]))
     later = np.repeat(size, size) - (np.arange(len(owner)) - np.repeat(start, size)) - 1
-    for f, l in _chunks(later):
-        c = later[f:l]
-        i = np.repeat(np.arange(f, l), c)
+    for f, g in _chunks(later):
+        c = later[f:g]
+        i = np.repeat(np.arange(f, g), c)
         j = i + 1 + (np.arange(len(i)) - np.repeat(np.cumsum(c) - c, c))
         fi, fj, kk = owner[i], owner[j], key[i]
         if local_faces is not None:
@@ -350,7 +350,10 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
     def exact(fi, fj):
         fi, fj = _apart(faces, fi, fj)
         p, k, fa, fb = triangle_pairs_segments(mesh, fi, fj)
-        parts_p.append(p); parts_k.append(k); parts_a.append(fa); parts_b.append(fb)
+        parts_p.append(p)
+        parts_k.append(k)
+        parts_a.append(fa)
+        parts_b.append(fb)
 
     for a, b in touching:  # between objects: only inside their boxes' overlap
         olo, ohi = np.maximum(obj_lo[a], obj_lo[b]), np.minimum(obj_hi[a], obj_hi[b])
@@ -378,7 +381,8 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
             for fi, fj in self_pairs(lo, hi, own, origin, cell, pad, faces):  # no shared vertex
                 exact(fi, fj)
                 near = ~_safely_separated(mesh, fi, fj)
-                keep_i.append(np.searchsorted(own, fi[near])); keep_j.append(np.searchsorted(own, fj[near]))
+                keep_i.append(np.searchsorted(own, fi[near]))
+                keep_j.append(np.searchsorted(own, fj[near]))
             unsafe[k] = (np.concatenate(keep_i + [np.zeros(0, np.int64)]),
                          np.concatenate(keep_j + [np.zeros(0, np.int64)]))
     if not parts_p or sum(len(x) for x in parts_p) == 0:

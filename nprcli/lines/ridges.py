@@ -20,10 +20,10 @@ from __future__ import annotations
 import numpy as np
 
 from nprcli.camera import Camera
-from nprcli.mesh.curvature import Curvature
 from nprcli.lines.features import Segments, face_front
-from nprcli.mesh.mesh import Mesh, face_cross
 from nprcli.lines.suggestive import build_segments, drop_weak_chains, edge_crossings
+from nprcli.mesh.curvature import Curvature
+from nprcli.mesh.mesh import Mesh, face_cross
 
 RV_THRESHOLD = 4.0       # a chain must reach |k| >= RV_THRESHOLD * typical curvature
 RV_HYSTERESIS = 0.5      # ... and continues down to this fraction of it

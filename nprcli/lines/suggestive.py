@@ -26,8 +26,8 @@ import numpy as np
 
 from nprcli.camera import Camera
 from nprcli.lines.chains import edge_chains
-from nprcli.mesh.curvature import Curvature
 from nprcli.lines.features import TYPE_CODE, Segments, _dot3
+from nprcli.mesh.curvature import Curvature
 from nprcli.mesh.mesh import Mesh
 
 SC_THRESHOLD = 3.0        # a chain must reach D_w kr / |w| >= SC_THRESHOLD * typical_curvature^2

@@ -23,7 +23,8 @@ the position (u continuing past the end along the tangent, v across it).
 :func:`render_textured` rasterizes many strips at once, in numpy: every triangle is
 scan-converted (exact spans of sample centres per row from its barycentric coordinates), uv
 interpolated barycentrically, and the texture sampled bilinearly from the mip level matching
-the stroke width, all vectorized over the samples.  Where triangles overlap (joins, crossing strokes) a sample keeps the most ink.
+the stroke width, all vectorized over the samples.  Where triangles overlap (joins, crossing
+strokes) a sample keeps the most ink.
 """
 
 from __future__ import annotations

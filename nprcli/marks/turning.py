@@ -20,11 +20,11 @@ screen's right; we use the y-down one, so leftward edges bulge to the left as se
 of a pen travelling along the stroke, whatever the image's orientation.
 
 Edges longer than ``max_edge`` are first cut into equal pieces (so a long straight line becomes a
-row of small curves rather than one huge arc).  Shapes are geometry: a curved edge is a quadratic Bezier arc from its start to its end whose
-control point sits ``2 * bulge * length`` off the edge's midpoint (so the arc's height is
-``bulge * length``), sampled as a polyline (at most 2 px chords, at least 2 per edge).  Widths
-and colours are interpolated along it, so PNG (strips or outlines) and SVG (polylines or
-outlines; plotter mode included) draw the same curves.
+row of small curves rather than one huge arc).  Shapes are geometry: a curved edge is a
+quadratic Bezier arc from its start to its end whose control point sits ``2 * bulge * length``
+off the edge's midpoint (so the arc's height is ``bulge * length``), sampled as a polyline (at
+most 2 px chords, at least 2 per edge).  Widths and colours are interpolated along it, so PNG
+(strips or outlines) and SVG (polylines or outlines; plotter mode included) draw the same curves.
 """
 
 from __future__ import annotations

@@ -173,10 +173,10 @@ def smoothing_iterations(mesh: Mesh, sigma: float) -> int:
     if sigma <= 0 or len(mesh.edges) == 0:
         return 0
     e = mesh.vertices[mesh.edges]
-    l = float(np.sqrt(((e[:, 1] - e[:, 0]) ** 2).sum(1)).mean())
-    if l <= 0:
+    mean_edge = float(np.sqrt(((e[:, 1] - e[:, 0]) ** 2).sum(1)).mean())
+    if mean_edge <= 0:
         return 0
-    return int(min(MAX_SMOOTH_ITERATIONS, np.ceil(7.0 / 3.0 * (sigma * mesh.diagonal / l) ** 2)))
+    return int(min(MAX_SMOOTH_ITERATIONS, np.ceil(7.0 / 3.0 * (sigma * mesh.diagonal / mean_edge) ** 2)))
 
 
 def vertex_curvatures(mesh: Mesh, corner_normals: np.ndarray | None = None,

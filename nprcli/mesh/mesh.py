@@ -670,7 +670,8 @@ class Mesh:
         mesh = cls(vertices, joined.faces, owner, [o.name for o in objects], report)
         d = mesh.__dict__  # the cached properties, already computed
         d["bounds"] = np.stack([lo, hi])  # zeros when no face is left
-        d["face_areas"], d["_edge_table"] = joined.areas, (joined.edges, joined.face_edges, joined.counts, joined.halves)
+        d["face_areas"] = joined.areas
+        d["_edge_table"] = (joined.edges, joined.face_edges, joined.counts, joined.halves)
         d["_winding_flipped"], d["edge_cos_dihedral"] = joined.flipped, joined.cos
         mesh.cache["vertex_normal_sums"] = joined.vertex_sums
         # objects whose cleaned faces are another's (copies): their view-independent results

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from nprcli.mesh.mesh import Mesh
 from nprcli.mesh.load import RawObject
+from nprcli.mesh.mesh import Mesh
 
 
 def icosphere(subdivisions: int, radius: float = 1.0, centre=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:

@@ -12,10 +12,9 @@ _CHECKOUT = str(Path(__file__).resolve().parents[1])
 if _CHECKOUT not in sys.path:  # ``tests.support`` under plain ``pytest`` too (``python -m`` adds the cwd)
     sys.path.insert(0, _CHECKOUT)
 
-from tests.support import DATA, icosphere, trimesh_parts, write_obj  # noqa: E402
-# MODELS (and write_obj, above) are still read from here by tests/test_degenerate_faces.py
-# (``from conftest import MODELS, write_obj``); drop this line once it imports tests.support.
-from tests.support import MODELS  # noqa: E402,F401
+# MODELS is not used here: tests/test_degenerate_faces.py still reads it and write_obj from this
+# module (``from conftest import MODELS, write_obj``); drop it once that file imports tests.support.
+from tests.support import DATA, MODELS, icosphere, trimesh_parts, write_obj  # noqa: E402,F401
 
 
 @pytest.fixture(scope="session")

@@ -152,8 +152,8 @@ def trimesh_parts(*meshes, names=None):
 
 def make_mesh(*meshes):
     """A nprcli Mesh with one object per trimesh mesh."""
-    from nprcli.mesh.mesh import Mesh
     from nprcli.mesh.load import RawObject
+    from nprcli.mesh.mesh import Mesh
 
     return Mesh.from_objects([RawObject(n, v, f) for n, v, f in trimesh_parts(*meshes)])
 

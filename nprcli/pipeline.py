@@ -58,6 +58,18 @@ class Features:
 
 
 @dataclass
+class Surface:
+    """The surface the stages after refinement work on: mesh, its corner normals
+    (F, 3, 3)-indexable, its crease edge ids, and view_dependent (refinement for this view made
+    a new mesh, so nothing computed on it is kept for other views)."""
+
+    mesh: Mesh
+    corner_normals: object
+    crease_edges: np.ndarray
+    view_dependent: bool
+
+
+@dataclass
 class Visible:
     """What the visibility stage found. primary: (E0,) QI of the ``elementary`` stage's
     segments, one ray each (None for Appel's propagation, which casts no ray per segment);
@@ -101,10 +113,11 @@ class Pipeline:
     # --- object space -------------------------------------------------------------------
     @stage
     def corner_normals(self) -> np.ndarray:
-        key = ("corner_normals", self.features.crease_angle)
-        if key not in self.mesh.cache:  # view-independent: shared by every frame of a sequence
-            self.mesh.cache[key] = self.mesh.corner_normals(self.crease_edges)
-        return self.mesh.cache[key]
+        kept = self.mesh.derived.corner_normals   # view-independent: shared by every frame
+        key = self.features.crease_angle
+        if key not in kept:
+            kept[key] = self.mesh.corner_normals(self.crease_edges)
+        return kept[key]
 
     @stage
     def refined(self):
@@ -122,28 +135,37 @@ class Pipeline:
         return (bool(self.features.refine_tolerance) and self.wants("contour")
                 and self.features.method != "image")
 
+    @stage
+    def working_surface(self) -> Surface:
+        """The surface every later stage works on: refined near contours when asked, else the
+        mesh as loaded."""
+        if self.refining:
+            r = self.refined
+            return Surface(r.mesh, r.corner_normals, r.crease_edges, r.mesh is not self.mesh)
+        return Surface(self.mesh, self.corner_normals, self.crease_edges, False)
+
     @property
     def surface(self) -> Mesh:
-        """The mesh every later stage works on: refined near contours when asked."""
-        return self.refined.mesh if self.refining else self.mesh
+        return self.working_surface.mesh
 
     @property
     def surface_normals(self) -> np.ndarray:
-        return self.refined.corner_normals if self.refining else self.corner_normals
+        return self.working_surface.corner_normals
 
     @property
     def surface_creases(self) -> np.ndarray:
-        return self.refined.crease_edges if self.refining else self.crease_edges
+        return self.working_surface.crease_edges
 
     @stage
     def crease_edges(self) -> np.ndarray:
         """Sharp edges that are real creases: sharper than their neighbours (not scan noise)
         and in chains at least CREASE_MIN_LENGTH of the diagonal long, of CREASE_MIN_EDGES edges
         or all sharper than CREASE_SHARP."""
-        key = ("crease_edges", self.features.crease_angle)
-        if key not in self.mesh.cache:  # view-independent: shared by every frame of a sequence
-            self.mesh.cache[key] = self._real_creases()
-        return self.mesh.cache[key]
+        kept = self.mesh.derived.crease_edges   # view-independent: shared by every frame
+        key = self.features.crease_angle
+        if key not in kept:
+            kept[key] = self._real_creases()
+        return kept[key]
 
     def _real_creases(self) -> np.ndarray:
         mesh, angle_deg = self.mesh, self.features.crease_angle
@@ -246,12 +268,12 @@ class Pipeline:
     def curvature(self):
         """Per-vertex curvature tensors (view-independent: cached on the mesh when unrefined)."""
         from nprcli.mesh.curvature import LINE_SMOOTH, vertex_curvatures
-        if self.refining:
+        if self.working_surface.view_dependent:
             return vertex_curvatures(self.surface, self.surface_normals, smooth=LINE_SMOOTH)
-        key = ("curvature", self.features.crease_angle, LINE_SMOOTH)
-        if key not in self.mesh.cache:
-            self.mesh.cache[key] = vertex_curvatures(self.mesh, self.corner_normals, smooth=LINE_SMOOTH)
-        return self.mesh.cache[key]
+        kept, key = self.mesh.derived.curvature, (self.features.crease_angle, LINE_SMOOTH)
+        if key not in kept:
+            kept[key] = vertex_curvatures(self.mesh, self.corner_normals, smooth=LINE_SMOOTH)
+        return kept[key]
 
     @stage
     def suggestive(self) -> ft.Segments:
@@ -264,12 +286,13 @@ class Pipeline:
     def ridges_valleys(self) -> ft.Segments:
         from nprcli.lines.ridges import ridge_valley_segments, with_front
         kinds = tuple(k for k in ("ridge", "valley") if self.draws(k))
-        key = ("ridges_valleys", self.features.crease_angle, kinds)
-        seg = self.mesh.cache.get(key) if not self.refining else None
+        kept, key = self.mesh.derived.ridges_valleys, (self.features.crease_angle, kinds)
+        shared = not self.working_surface.view_dependent
+        seg = kept.get(key) if shared else None
         if seg is None:
             seg = ft.Segments.concat([ridge_valley_segments(self.surface, self.curvature, kind=k) for k in kinds])
-            if not self.refining:  # view-independent on the unrefined mesh
-                self.mesh.cache[key] = seg
+            if shared:
+                kept[key] = seg
         seg = with_front(seg, self.surface, self.camera)
         self.stats.count("ridge_valley_segments", len(seg))
         return seg

@@ -265,7 +265,7 @@ def test_copies_share_the_repair(monkeypatch):
     flat = v * [1, 1, 1e-6]
     objs = [RawObject("a", v, f), RawObject("b", v + 5.0, f), RawObject("c", flat, f)]
     fast = Mesh.from_objects(objs)
-    assert fast.cache["copy_of"][:2] == [0, 0] and fast.cache["copy_of"][2] == 2
+    assert fast.assembly.copy_of[:2] == [0, 0] and fast.assembly.copy_of[2] == 2
     monkeypatch.setattr(mesh_mod, "_repeats", lambda objects: list(range(len(objects))))
     slow = Mesh.from_objects(objs)
     for name in ("vertices", "faces", "face_object", "edges", "edge_halfedges", "face_areas"):

@@ -62,9 +62,9 @@ def test_copies_of_a_self_intersecting_object_match_a_full_search():
     f = np.vstack([fa, fb + len(va)])
     objs = [RawObject(f"o{i}", v + np.array([4.0 * i, 0.5 * i, 0.0]), f) for i in range(3)]
     mesh = Mesh.from_objects(objs)
-    assert mesh.cache["copy_of"] == [0, 0, 0]
+    assert mesh.assembly.copy_of == [0, 0, 0]
     fast, fast_pairs = intersection_segments(mesh, within_objects=True)
-    del mesh.cache["copy_of"]
+    mesh.assembly = None  # the search without the copies record
     full, full_pairs = intersection_segments(mesh, within_objects=True)
     assert len(fast) > 0 and len(fast) == len(full)
     assert np.array_equal(fast_pairs, full_pairs)

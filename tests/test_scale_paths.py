@@ -39,7 +39,7 @@ def _objects():
 def test_copies_clean_like_separate_objects(monkeypatch):
     objs = _objects()
     fast = Mesh.from_objects(objs)
-    assert fast.cache["copy_of"][:2] == [0, 0] and fast.cache["copy_of"][4] == 4
+    assert fast.assembly.copy_of[:2] == [0, 0] and fast.assembly.copy_of[4] == 4
     monkeypatch.setattr(mesh_mod, "_repeats", lambda objects: list(range(len(objects))))
     slow = Mesh.from_objects(objs)
     for name in ("vertices", "faces", "face_object", "edges", "face_edges", "edge_face_count", "edge_halfedges",

@@ -10,8 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from nprcli.camera import Camera
-from nprcli.mesh.corners import CornerNormals
 from nprcli.lines.types import LINE_TYPES, TYPE_CODE  # noqa: F401  (the codes Segments.kind holds)
+from nprcli.mesh.corners import CornerNormals
 from nprcli.mesh.mesh import Mesh
 
 EDGE_TYPE_PRIORITY = ("silhouette", "boundary", "crease")  # an edge in several goes to the first
@@ -96,7 +96,7 @@ def corner_view_dot(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> C
     Computed once per (mesh, normals, camera): refinement's contour test and the contour
     extraction share it when refinement leaves the mesh as it is."""
     view = (tuple(camera.eye), tuple(camera.forward), camera.ortho)
-    hit = mesh.cache.get("corner_view_dot")   # one entry: a frame sequence does not pile up
+    hit = mesh.view_memo.corner_view_dot   # one entry: a frame sequence does not pile up
     if hit is not None and hit[0] is corner_normals and hit[1] == view:
         return hit[2]
     if isinstance(corner_normals, CornerNormals):  # once per corner group: the same numbers
@@ -105,7 +105,7 @@ def corner_view_dot(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> C
         d = CornerViewDots(camera.view_dot(cn.table, p), cn.label)
     else:
         d = CornerViewDots(_dot3(corner_normals, camera.view_vectors(mesh.vertices[mesh.faces])))
-    mesh.cache["corner_view_dot"] = (corner_normals, view, d)
+    mesh.view_memo.corner_view_dot = (corner_normals, view, d)
     return d
 
 
@@ -115,13 +115,13 @@ def face_front(mesh: Mesh, camera: Camera, faces: np.ndarray | None = None) -> n
     centroid needed. Cached per view: silhouettes, edge features and the random search all ask;
     a few faces asked for before that are computed alone."""
     view_key = (tuple(camera.eye), tuple(camera.forward), camera.ortho)
-    hit = mesh.cache.get("face_front")
+    hit = mesh.view_memo.face_front
     if hit is not None and hit[0] == view_key:
         return hit[1] if faces is None else hit[1][faces]
     if faces is not None and 8 * len(faces) < len(mesh.faces):
         return _face_front(mesh, camera, faces)
     front = _face_front(mesh, camera)
-    mesh.cache["face_front"] = (view_key, front)
+    mesh.view_memo.face_front = (view_key, front)
     return front if faces is None else front[faces]
 
 

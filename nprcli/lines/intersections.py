@@ -233,7 +233,7 @@ def _object_faces(mesh: Mesh):
 def _object_vertex_offsets(mesh: Mesh, offsets: np.ndarray):
     """(n_obj + 1,) first vertex id of each object, as Mesh.from_objects recorded them (each
     object owns a contiguous range); None for any other mesh."""
-    known = mesh.cache.get("object_vertex_offsets")
+    known = mesh.assembly.vertex_offsets if mesh.assembly is not None else None
     if known is not None and len(known) == len(offsets):
         return np.asarray(known, np.int64)
     return None
@@ -250,7 +250,7 @@ def _object_bounds(mesh: Mesh, order: np.ndarray, offsets: np.ndarray, present: 
     """(n_obj, 3) lower and upper corners of each object's vertices: as Mesh.from_objects
     recorded them, else from the vertices its faces use (faces of object k: order[offsets[k]:
     offsets[k + 1]]); empty objects get inverted boxes."""
-    known = mesh.cache.get("object_bounds")
+    known = mesh.assembly.bounds if mesh.assembly is not None else None
     if known is not None and len(known) == len(offsets) - 1:
         return known[:, 0], known[:, 1]
     lo = np.full((len(offsets) - 1, 3), np.inf)
@@ -275,7 +275,7 @@ def _find_copies(mesh: Mesh, order: np.ndarray, offsets: np.ndarray, present: np
     correspondingly numbered vertices), else itself. Mesh.from_objects has found objects with
     the same cleaned faces already; any other mesh (a refined one) is compared here."""
     n_obj = len(offsets) - 1
-    known = mesh.cache.get("copy_of")
+    known = mesh.assembly.copy_of if mesh.assembly is not None else None
     if known is not None and len(known) == n_obj and vert_off is not None:
         return [r if r != k and _translated(mesh.vertices[vert_off[r]:vert_off[r + 1]],
                                             mesh.vertices[vert_off[k]:vert_off[k + 1]]) else k

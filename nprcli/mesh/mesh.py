@@ -613,11 +613,45 @@ def crease_cos_limit(angle_deg: float) -> float:
 
 
 @dataclass
+class Assembly:
+    """What joining the cleaned objects recorded (None on a mesh made another way):
+    vertex_normal_sums (V, 3) area-weighted face normals summed per vertex; vertex_offsets
+    (n_obj + 1,) each object's vertex range; bounds (n_obj, 2, 3) each object's box; copy_of
+    (n_obj,) the first object whose cleaned faces each one shares (itself if none)."""
+
+    vertex_normal_sums: np.ndarray
+    vertex_offsets: np.ndarray
+    bounds: np.ndarray
+    copy_of: list[int]
+
+
+@dataclass
+class Derived:
+    """View-independent stage results kept on a mesh, shared by every view and frame of it,
+    each keyed by the parameters it depends on (the crease angle, the line kinds)."""
+
+    corner_normals: dict = field(default_factory=dict)
+    crease_edges: dict = field(default_factory=dict)
+    curvature: dict = field(default_factory=dict)
+    ridges_valleys: dict = field(default_factory=dict)
+
+
+@dataclass
+class ViewMemo:
+    """The last view's per-face and per-corner view tests, (view key, value) or None: stages of
+    one view ask for them several times, and a frame sequence keeps only the latest."""
+
+    corner_view_dot: tuple | None = None
+    face_front: tuple | None = None
+
+
+@dataclass
 class Mesh:
     """Triangle mesh, float64.
 
     vertices: (V, 3); faces: (F, 3) int64; face_object: (F,) int32 object index;
-    object_names: one name per object.
+    object_names: one name per object; assembly: see :class:`Assembly`; derived and
+    view_memo: results kept between stages and views.
     """
 
     vertices: np.ndarray
@@ -625,7 +659,9 @@ class Mesh:
     face_object: np.ndarray
     object_names: list[str]
     report: CleanReport = field(default_factory=CleanReport)
-    cache: dict = field(default_factory=dict, repr=False)  # view-independent stage results
+    assembly: Assembly | None = field(default=None, repr=False)
+    derived: Derived = field(default_factory=Derived, repr=False)
+    view_memo: ViewMemo = field(default_factory=ViewMemo, repr=False)
 
     @classmethod
     def from_objects(cls, objects: list[RawObject]) -> "Mesh":
@@ -673,12 +709,10 @@ class Mesh:
         d["face_areas"] = joined.areas
         d["_edge_table"] = (joined.edges, joined.face_edges, joined.counts, joined.halves)
         d["_winding_flipped"], d["edge_cos_dihedral"] = joined.flipped, joined.cos
-        mesh.cache["vertex_normal_sums"] = joined.vertex_sums
         # objects whose cleaned faces are another's (copies): their view-independent results
         # can start from that object's (see intersections.self_intersections)
-        mesh.cache["object_vertex_offsets"] = joined.v_off  # (n_obj + 1,) vertex range of each object
-        mesh.cache["object_bounds"] = boxes                 # (n_obj, 2, 3) box of each object's vertices
-        mesh.cache["copy_of"] = [j if cleaned[i].faces is cleaned[j].faces else i for i, j in enumerate(repeat_of)]
+        mesh.assembly = Assembly(joined.vertex_sums, joined.v_off, boxes,
+                                 [j if cleaned[i].faces is cleaned[j].faces else i for i, j in enumerate(repeat_of)])
         report.zero_area = int((mesh.face_areas <= mesh.area_epsilon).sum())
         return mesh
 
@@ -822,7 +856,7 @@ class Mesh:
         nf = len(self.faces)
         if split_edges is None or not len(split_edges):  # one group per vertex
             n_v = len(self.vertices)
-            sums = self.cache.get("vertex_normal_sums")
+            sums = self.assembly.vertex_normal_sums if self.assembly is not None else None
             if sums is None or len(sums) != n_v:
                 fn = self._face_cross  # area-weighted
                 sums = np.stack([sum(np.bincount(self.faces[:, k], weights=fn[:, c], minlength=n_v)

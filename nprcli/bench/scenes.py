@@ -81,8 +81,8 @@ def hausdorff(drawn: list[np.ndarray], truth: list[np.ndarray], closed_truth=Tru
 
 def _length(lines: list[np.ndarray], closed: bool) -> float:
     total = 0.0
-    for l in lines:
-        seg = np.diff(np.vstack([l, l[:1]]) if closed else l, axis=0)
+    for line in lines:
+        seg = np.diff(np.vstack([line, line[:1]]) if closed else line, axis=0)
         total += float(np.hypot(seg[:, 0], seg[:, 1]).sum())
     return total
 

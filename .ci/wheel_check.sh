@@ -26,10 +26,13 @@ fi
 wheel=$(ls dist/*.whl)
 
 styles=$(cd "$root/styles" && ls -- *.yaml | sed 's/\.yaml$//' | sort)
-check "the wheel holds nprcli/py.typed, the licence and exactly the bundled styles" \
+check "the wheel holds every module, nprcli/py.typed, the licence and exactly the bundled styles" \
     "$py" - "$wheel" "$styles" <<'EOF'
-import sys, zipfile
+import pathlib, sys, zipfile
 names = zipfile.ZipFile(sys.argv[1]).namelist()
+modules = (m.relative_to("src").as_posix() for m in pathlib.Path("src").glob("nprcli/**/*.py"))
+missing = sorted(m for m in modules if m not in names)
+assert not missing, f"not in the wheel (a package missing from pyproject.toml?): {missing}"
 shipped = sorted(n[len("nprcli/styles/"):-len(".yaml")] for n in names
                  if n.startswith("nprcli/styles/") and n.endswith(".yaml"))
 assert shipped == sys.argv[2].split(), f"styles in the wheel: {shipped}"

@@ -174,7 +174,8 @@ class Pipeline:
             return ids
         comp = edge_chains(mesh.edges[ids])
         n = comp.max() + 1
-        length = np.bincount(comp, weights=np.linalg.norm(np.diff(mesh.vertices[mesh.edges[ids]], axis=1)[:, 0], axis=1), minlength=n)
+        edge_len = np.linalg.norm(np.diff(mesh.vertices[mesh.edges[ids]], axis=1)[:, 0], axis=1)
+        length = np.bincount(comp, weights=edge_len, minlength=n)
         pieces = np.bincount(comp, minlength=n)
         angle = np.degrees(np.arccos(np.clip(mesh.edge_cos_dihedral[ids], -1.0, 1.0)))
         flat = np.degrees(mesh.calm_angle(ids, angle_deg)) <= CREASE_FLAT

@@ -44,7 +44,8 @@ def contour_method(quick: bool) -> list[Row]:
         methods = [("mesh-silhouette", Features(types=("silhouette",), silhouette=True, **common), "silhouette")]
         methods.append(("interpolated", Features(types=("contour",), **common), "contour"))
         for tol in tols:
-            methods.append((f"refined-{tol}px", Features(types=("contour",), refine_tolerance=tol, **common), "contour"))
+            refined = Features(types=("contour",), refine_tolerance=tol, **common)
+            methods.append((f"refined-{tol}px", refined, "contour"))
         for name, feats, kind in methods:
             def run():
                 p = Pipeline(mesh, cam, feats)
@@ -103,7 +104,7 @@ def visibility_method(quick: bool) -> list[Row]:
     def ours():
         el = Pipeline(mesh, cam, feats)
         el.caster = caster
-        el.projected  # not part of the visibility cost
+        _ = el.projected  # not part of the visibility cost
         before = caster.rays_cast
         t0 = time.perf_counter()
         vis = el.visibility
@@ -185,7 +186,7 @@ def simplify_knob(quick: bool) -> list[Row]:
     p = Pipeline(mesh, cam, Features(types=("contour",), refine_tolerance=0.05))
     lines = [s.xy for s in p.strokes]
     for tol in (0.0, 0.05, 0.1, 0.25, 0.5, 1.0, 2.0):
-        secs, kept = _time(lambda: [l[simplify(l, tol)] for l in lines], 3)
+        secs, kept = _time(lambda: [line[simplify(line, tol)] for line in lines], 3)
         err = hausdorff(kept, truth)
         n = sum(len(k) for k in kept)
         rows.append(Row("simplify", f"{tol}px ({n} points)", err, "px_hausdorff", secs, "sphere"))

@@ -74,7 +74,7 @@ def visibility_fast_knob(quick: bool) -> list[Row]:
     scenes.append(("bunny", _bunny_pipe))
     for name, make in scenes:
         p = make()
-        p.elementary
+        _ = p.elementary  # made before the clock starts
         t0 = time.perf_counter()
         ref = p.visibility.primary  # one ray per elementary segment: what the cheap methods replace
         secs = time.perf_counter() - t0

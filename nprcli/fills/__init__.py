@@ -124,7 +124,7 @@ def run_fills(style, pipe, seed: int, plotter: bool):
     from nprcli.fills.geometry import FillOutput
     out = FillOutput()
     stats = pipe.stats
-    pipe.gbuffer   # every fill reads it (a stage of its own, with its own ray count)
+    _ = pipe.gbuffer   # every fill reads it (a stage of its own, with its own ray count)
     caster = pipe.ray_caster
     for i, fill in enumerate(style.fills):
         pen_px = style.plotter.pen_width / 25.4 * style.page.dpi if plotter else None

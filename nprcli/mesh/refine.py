@@ -103,7 +103,8 @@ def refine_near_contours(mesh: Mesh, corner_normals: np.ndarray, crease_edges: n
                          camera: Camera, tolerance_px: float, max_levels: int = 8,
                          max_faces: int = 4_000_000) -> Refined:
     """Split contour faces (and their neighbours) until their edge error is under tolerance."""
-    crease_keys = _edge_keys(mesh.edges[crease_edges], len(mesh.vertices)) if len(crease_edges) else np.zeros(0, np.int64)
+    crease_keys = (_edge_keys(mesh.edges[crease_edges], len(mesh.vertices)) if len(crease_edges)
+                   else np.zeros(0, np.int64))
     levels = split = 0
     cur, cn = mesh, corner_normals
     smooth_new = np.zeros(len(mesh.vertices), bool)
@@ -260,7 +261,8 @@ def _split(mesh: Mesh, cn: np.ndarray, cut: np.ndarray, crease_keys: np.ndarray)
     grouped = isinstance(cn, CornerNormals)  # keep it so: kept faces keep their labels, no copies
     n_cut = cut[fe].sum(axis=1)
     keep = n_cut == 0
-    faces_out.append(f[keep]); owner_out.append(mesh.face_object[keep])
+    faces_out.append(f[keep])
+    owner_out.append(mesh.face_object[keep])
     normals_out.append(cn.label[keep] if grouped else cn[keep])
     for count in (1, 3):
         sel = np.flatnonzero(n_cut == count)
@@ -306,7 +308,8 @@ def _split(mesh: Mesh, cn: np.ndarray, cut: np.ndarray, crease_keys: np.ndarray)
         old_keys = _edge_keys(mesh.edges[cut_ids], nv)
         is_crease = np.isin(old_keys, crease_keys)
         ce, cm = mesh.edges[cut_ids[is_crease]], mid_id[cut_ids[is_crease]]
-        halves = np.concatenate([np.stack([ce[:, 0], cm], 1), np.stack([np.minimum(cm, ce[:, 1]), np.maximum(cm, ce[:, 1])], 1)])
+        halves = np.concatenate([np.stack([ce[:, 0], cm], 1),
+                                 np.stack([np.minimum(cm, ce[:, 1]), np.maximum(cm, ce[:, 1])], 1)])
         halves = np.sort(halves, axis=1)
         nv2 = len(vertices)
         rest = crease_keys[~np.isin(crease_keys, old_keys)]

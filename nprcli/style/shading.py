@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from nprcli.camera import Camera
-from nprcli.visibility.strokes import Stroke
 from nprcli.style.schema import LineSet, Style, color_rgb
+from nprcli.visibility.strokes import Stroke
 
 GREY_LEVELS = 64  # colour varying along a stroke is split into pieces of these many greys
 
@@ -186,7 +186,7 @@ def shade_stroke(ls: LineSet, s: Stroke, camera: Camera, depth_range, rng, stats
     if rng is not None and jit is not None:
         copies = jit.overdraw
     marks = []
-    for c in range(copies):
+    for _ in range(copies):
         w, p = width, xy
         if rng is not None and jit is not None:
             if jit.thickness > 0:

@@ -153,7 +153,9 @@ def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool =
     br_exact = [np.ones(len(ii), bool), np.ones(len(ii), bool)]
     if crossings is not None and len(crossings[0]):
         cp, ct = crossings
-        br_chain.append(chain[cp]); br_u.append(local[cp] + ct); br_exact.append(np.ones(len(cp), bool))
+        br_chain.append(chain[cp])
+        br_u.append(local[cp] + ct)
+        br_exact.append(np.ones(len(cp), bool))
     # cusps: contour pieces whose carrying face flips between front- and back-facing. The
     # interpolated contour's true cusp lies near, not at, that vertex: split every vertex within
     # CUSP_RING pieces so each gets its own ray, and let refine_transitions find the exact point.
@@ -164,7 +166,8 @@ def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool =
     valid = (cand >= 0) & (cand < len(chain))
     valid &= chain[np.clip(cand, 0, len(chain) - 1)] == chain[flip][:, None]
     near = cand[valid]
-    br_chain.append(chain[near]); br_u.append(local[near].astype(np.float64))
+    br_chain.append(chain[near])
+    br_u.append(local[near].astype(np.float64))
     br_exact.append(np.zeros(len(near), bool))
     # verification splits: no ray decides more than MAX_SPAN_PX of a curve, so an event no test
     # found (curves that only touch, non-generic views) is caught and bisected
@@ -173,7 +176,8 @@ def split_points(proj: Projected, seg: Segments, tol: float, brute_force: bool =
     if extra.sum():
         piece = np.repeat(np.arange(len(plen)), extra)
         k = np.arange(int(extra.sum())) - np.repeat(np.cumsum(extra) - extra, extra) + 1
-        br_chain.append(chain[piece]); br_u.append(local[piece] + k / (extra[piece] + 1))
+        br_chain.append(chain[piece])
+        br_u.append(local[piece] + k / (extra[piece] + 1))
         br_exact.append(np.zeros(len(piece), bool))
     # chain ends (the start of a closed chain is no event: its QI change may be bisected away)
     n_chain = len(pl)

@@ -634,6 +634,7 @@ class Derived:
     crease_edges: dict = field(default_factory=dict)
     curvature: dict = field(default_factory=dict)
     ridges_valleys: dict = field(default_factory=dict)
+    sections: dict = field(default_factory=dict)   # the cut mesh by plane list
 
 
 @dataclass
@@ -662,6 +663,20 @@ class Mesh:
     assembly: Assembly | None = field(default=None, repr=False)
     derived: Derived = field(default_factory=Derived, repr=False)
     view_memo: ViewMemo = field(default_factory=ViewMemo, repr=False)
+    labels: object = field(default=None, repr=False)    # mesh/labels.FaceLabels: materials, groups
+    section: object = field(default=None, repr=False)   # mesh/section.SectionCut: planes, cap faces
+
+    def derive(self, vertices: np.ndarray, faces: np.ndarray, parent: np.ndarray,
+               face_cap: np.ndarray | None = None) -> "Mesh":
+        """A mesh made from this one's faces (refined, cut): ``parent`` (F',) is the face of
+        this mesh each new face comes from, and gives it its object, material, group and cap
+        label (``face_cap`` (F',) overrides the last: the caps a cut adds)."""
+        out = Mesh(vertices, faces, self.face_object[parent], self.object_names, self.report)
+        if self.labels is not None:
+            out.labels = self.labels.take(parent)
+        if self.section is not None:
+            out.section = self.section.take(parent, face_cap)
+        return out
 
     @classmethod
     def from_objects(cls, objects: list[RawObject]) -> "Mesh":

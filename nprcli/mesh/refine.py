@@ -262,7 +262,7 @@ def _split(mesh: Mesh, cn: np.ndarray, cut: np.ndarray, crease_keys: np.ndarray)
     n_cut = cut[fe].sum(axis=1)
     keep = n_cut == 0
     faces_out.append(f[keep])
-    owner_out.append(mesh.face_object[keep])
+    owner_out.append(np.flatnonzero(keep))
     normals_out.append(cn.label[keep] if grouped else cn[keep])
     for count in (1, 3):
         sel = np.flatnonzero(n_cut == count)
@@ -300,9 +300,9 @@ def _split(mesh: Mesh, cn: np.ndarray, cut: np.ndarray, crease_keys: np.ndarray)
         for t in tris:
             faces_out.append(np.stack(t[:3], axis=1))
             normals_out.append(np.stack(t[3:], axis=1))
-            owner_out.append(mesh.face_object[sel])
+            owner_out.append(sel)
     faces = np.concatenate(faces_out)
-    new = Mesh(vertices, faces.astype(np.int64), np.concatenate(owner_out), mesh.object_names, mesh.report)
+    new = mesh.derive(vertices, faces.astype(np.int64), np.concatenate(owner_out))  # owner_out: parent faces
     # split crease edges into their halves
     if len(crease_keys):
         old_keys = _edge_keys(mesh.edges[cut_ids], nv)

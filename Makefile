@@ -34,5 +34,11 @@ bench: $(STAMP)
 	$(BIN)/python -m compileall -q nprcli  # byte-compiled once, even where PYTHONDONTWRITEBYTECODE is set
 	$(BIN)/python -m bench.run
 
+# The drawings tests/test_golden.py compares fresh renders with (see tests/golden/make_goldens.py):
+# run after an intended change to what npr draws, and commit tests/golden/.
+.PHONY: golden
+golden: $(STAMP)
+	$(BIN)/python tests/golden/make_goldens.py
+
 clean:
 	rm -rf $(VENV) samples/out

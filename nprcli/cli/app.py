@@ -204,9 +204,11 @@ def bench_accuracy(quick, out_dir, knobs, from_csv):
 
 
 from nprcli.cli.batch import batch  # noqa: E402  (the batch command lives in its own module)
+from nprcli.cli.diff import diff  # noqa: E402
 from nprcli.cli.edges import edges  # noqa: E402
 
 main.add_command(batch)
+main.add_command(diff)
 main.add_command(edges)
 
 if __name__ == "__main__":

@@ -42,7 +42,7 @@ def as_style(style: StyleLike) -> Style:
 def render(model: str | os.PathLike | Mesh, style: StyleLike = None, camera: Camera | None = None, *,
            view: tuple[float, float] | None = None, size: tuple[int, int] | None = None,
            lines: Sequence[str] | None = None, seed: int | None = None, hidden: bool = False,
-           tolerance: float | None = None, full_qi: bool = False) -> Drawing:
+           tolerance: float | None = None, full_qi: bool = False, sections=None) -> Drawing:
     """Render one view of ``model`` (a path or a mesh from :func:`load`) into a Drawing.
 
     style: see :func:`as_style`. camera: a :class:`Camera` (its width and height are the image
@@ -53,8 +53,10 @@ def render(model: str | os.PathLike | Mesh, style: StyleLike = None, camera: Cam
     (dashed grey) when the style has no line set for them. tolerance: contour refinement in px
     (the style's by default; 0 = none). full_qi: count every surface in front of hidden
     strokes (the ``qi`` of ``to_json()``, as ``npr render -o x.json`` does) instead of
-    stopping at the first.
+    stopping at the first. sections: section planes, rows (x, y, z, nx, ny, nz) (the style's
+    ``sections`` by default): what lies on the side of the normal is removed and the cut closed.
     """
+    from nprcli.mesh.section import sectioned
     from nprcli.request import CameraSpec, RenderRequest, draw_view, effective_style, load_model, make_camera
 
     stats = Stats()
@@ -63,9 +65,10 @@ def render(model: str | os.PathLike | Mesh, style: StyleLike = None, camera: Cam
                         camera=CameraSpec(view=tuple(view) if view is not None else None),
                         size=tuple(size) if size is not None else None,
                         lines=list(lines) if lines is not None else None, hidden=hidden, seed=seed,
-                        tolerance=tolerance)
+                        tolerance=tolerance, sections=sections)
     st = effective_style(req)
     mesh = model if isinstance(model, Mesh) else load_model(req.model, stats)
+    mesh = sectioned(mesh, st.sections, stats)
     if camera is None:
         width, height = req.size or st.page.size or (1024, 1024)
         camera = make_camera(req.camera, mesh, int(width), int(height), st.page.margin)

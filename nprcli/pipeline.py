@@ -31,7 +31,7 @@ from nprcli.visibility.elementary import (
 from nprcli.visibility.strokes import Stroke, build_strokes
 
 INTERSECTION_TOL_PX = 1e-6
-OCCLUDER_TYPES = ("contour", "silhouette", "boundary")  # curves behind which visibility changes
+OCCLUDER_TYPES = ("contour", "silhouette", "boundary", "section")  # curves behind which visibility changes
 CREASE_CONTRAST = 2.0      # a crease is this many times sharper than its faces' other edges
 CREASE_MIN_LENGTH = 0.02   # crease chains shorter than this fraction of the diagonal are noise
 CREASE_MIN_EDGES = 4       # ... and so are chains of fewer edges, unless every edge is sharp:
@@ -116,13 +116,31 @@ class Pipeline:
         kept = self.mesh.derived.corner_normals   # view-independent: shared by every frame
         key = self.features.crease_angle
         if key not in kept:
-            kept[key] = self.mesh.corner_normals(self.crease_edges)
+            kept[key] = self.mesh.corner_normals(self.normal_splits)
         return kept[key]
+
+    @stage
+    def section_edges(self) -> np.ndarray:
+        """Edges of the working surface outlining a section cut (see mesh/section); none unless
+        the mesh was cut."""
+        if self.mesh.section is None:
+            return np.zeros(0, np.int64)
+        from nprcli.mesh.section import section_edges
+        return section_edges(self.surface)
+
+    @property
+    def normal_splits(self) -> np.ndarray:
+        """Edges of the mesh the corner normals are not averaged across: creases, and the
+        outline of a cut (its cap is flat, whatever the angle to the cut faces)."""
+        if self.mesh.section is None:
+            return self.crease_edges
+        from nprcli.mesh.section import section_edges
+        return np.union1d(self.crease_edges, section_edges(self.mesh))
 
     @stage
     def refined(self):
         from nprcli.mesh.refine import refine_near_contours
-        r = refine_near_contours(self.mesh, self.corner_normals, self.crease_edges, self.camera,
+        r = refine_near_contours(self.mesh, self.corner_normals, self.normal_splits, self.camera,
                                  self.features.refine_tolerance)
         self.stats.count("refine_levels", r.levels)
         self.stats.count("refine_faces_split", r.faces_split)
@@ -220,6 +238,8 @@ class Pipeline:
         return ft.silhouette_edges(self.surface, self.camera, self.surface_creases)
 
     def _edge_ids(self, kind: str, drawn: bool) -> np.ndarray:
+        if kind == "section":
+            return self.section_edges
         if kind == "boundary":
             return self.surface.boundary_edges
         if kind == "crease":
@@ -423,11 +443,13 @@ class Pipeline:
 
     @stage
     def strokes(self) -> list[Stroke]:
+        from nprcli.mesh.labels import tag_strokes
         if self.features.method == "image":
-            return self.image_strokes
+            return tag_strokes(self.image_strokes, self.surface)
         vis = self.visibility
         out = build_strokes(self.projected, self.segments, vis.elementary, vis.qi,
                             self.camera.ortho, self.surface.face_object, self.features.hidden_needed)
+        out = tag_strokes(out, self.surface)   # object names; split where the material changes
         self.stats.count("strokes", len(out))
         self.stats.count("strokes_hidden", sum(1 for s in out if s.qi > 0))
         return out

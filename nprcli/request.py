@@ -19,6 +19,7 @@ from nprcli.fills.geometry import FillOutput
 from nprcli.lines.features import LINE_TYPES
 from nprcli.mesh.load import load_objects
 from nprcli.mesh.mesh import Mesh
+from nprcli.mesh.section import sectioned
 from nprcli.output.atomic import write_atomic
 from nprcli.output.formats import format_of  # noqa: F401  (callers of render name formats by path)
 from nprcli.pipeline import Features, Pipeline
@@ -54,12 +55,26 @@ class RenderRequest:
     frames: int | None = None                  # turntable frames (orbit)
     camera_path: str | None = None             # JSON camera path file (one frame per camera)
     methods: dict = field(default_factory=dict)  # Features overrides: method, visibility, ...
+    sections: list | None = None               # section planes (X, Y, Z, NX, NY, NZ); replace the style's
 
 
 def build_fills(style: Style, pipe: Pipeline, seed: int, plotter: bool) -> FillOutput:
     """Run the fills the style asks for, in order (each is a stage of its own)."""
     from nprcli.fills import run_fills
     return run_fills(style, pipe, seed, plotter)
+
+
+def with_sections(style: Style, sections: list | None) -> Style:
+    """The style with the request's section planes (they replace the style's), and the cut's
+    outline drawn: when no line set selects ``section``, every one that draws boundaries or
+    creases draws it too."""
+    if sections is not None:
+        style = dataclasses.replace(style, sections=[tuple(float(x) for x in p) for p in sections])
+    if not style.sections or any("section" in ls.select.types for ls in style.line_sets):
+        return style
+    sets = [dataclasses.replace(ls, select=dataclasses.replace(ls.select, types=list(ls.select.types) + ["section"]))
+            if {"boundary", "crease"} & set(ls.select.types) else ls for ls in style.line_sets]
+    return dataclasses.replace(style, line_sets=sets)
 
 
 def effective_style(req: RenderRequest) -> Style:
@@ -74,7 +89,7 @@ def effective_style(req: RenderRequest) -> Style:
         sets.append(LineSet(name="hidden", select=Select(types=list(first.select.types), visibility="hidden"),
                             color="#808080", thickness=max(0.5, 0.6 * first.thickness), cap="butt",
                             dash=Dash(4.0, 3.0), pen=first.pen + 1))
-    return dataclasses.replace(style, line_sets=sets)
+    return with_sections(dataclasses.replace(style, line_sets=sets), req.sections)
 
 
 def make_camera(spec: CameraSpec, mesh: Mesh, width: int, height: int, margin: float) -> Camera:
@@ -141,7 +156,7 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
     stats = stats or Stats()
     style = effective_style(req)
     check_line_types(style)
-    mesh = load_model(req.model, stats, mesh)
+    mesh = sectioned(load_model(req.model, stats, mesh), style.sections, stats)
     width, height = req.size or style.page.size or (1024, 1024)
     margin = req.camera.margin if req.camera.margin is not None else style.page.margin
     try:

@@ -7,6 +7,7 @@ import json
 import click
 
 from nprcli.cli.options import ReportingGroup, floats as _floats, lines as _lines, size as _size
+from nprcli.cli.sheet import planes as _planes
 from nprcli.errors import NprError
 
 
@@ -52,10 +53,14 @@ def main():
 @click.option("--orbit", is_flag=True, help="With --frames: orbit the camera 360 degrees about the model.")
 @click.option("--camera-path", type=click.Path(), default=None,
               help="JSON list of cameras {eye, target, up?, fov?}: one frame each.")
+@click.option("--section", "sections", multiple=True, callback=_planes, metavar="X,Y,Z,NX,NY,NZ",
+              help="Section plane (repeatable): what lies on the side the normal points to is removed and "
+                   "the cut closed by a face; its outline is the line type 'section' (replaces the style's "
+                   "sections).")
 @click.option("--stats", "stats_dest", default=None, help="Write stage times and counts as JSON to PATH, or - for stdout.")
 def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, size, margin,
            lines, hidden, tolerance, method, image_edges, visibility, silhouette_search, fraction,
-           frames, orbit, camera_path, stats_dest):
+           frames, orbit, camera_path, sections, stats_dest):
     """Render MODEL (OBJ, OFF, PLY, STL, GLB, GLTF) to a line drawing.
 
     Line types: contour (smooth contours interpolated inside triangles), silhouette (mesh edges
@@ -79,6 +84,7 @@ def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, 
                              silhouette_search=silhouette_search, fraction=fraction))
     if method == "image" and not lines:
         req.lines = ["image-edge"]
+    req.sections = list(sections) or None
     stats = run(req)
     if stats_dest:
         write_stats(stats_dest, stats)
@@ -98,6 +104,7 @@ def info(model, as_json):
     data = {
         "file": model,
         "objects": [{"name": o.name, "faces": int((mesh.face_object == i).sum())} for i, o in enumerate(objects)],
+        **_label_counts(mesh),
         "faces": int(len(mesh.faces)),
         "vertices": int(len(mesh.vertices)),
         "components": mesh.component_count(),
@@ -118,12 +125,29 @@ def info(model, as_json):
         click.echo(json.dumps(data, indent=2))
         return
     for k, v in data.items():
-        if k == "objects":
-            click.echo(f"objects: {len(v)}")
+        if k in ("objects", "materials", "groups"):
+            click.echo(f"{k}: {len(v)}")
             for o in v:
                 click.echo(f"  {o['name']}: {o['faces']} faces")
         else:
             click.echo(f"{k}: {v}")
+
+
+def _label_counts(mesh) -> dict:
+    """{"materials": [{name, faces}], "groups": [...]} of the faces (OBJ usemtl and g, glTF
+    materials), the names line sets and fills select by."""
+    import numpy as np
+
+    labels = mesh.labels
+    out = {}
+    for kind in ("material", "group"):
+        rows = []
+        if labels is not None:
+            codes, names = getattr(labels, kind), getattr(labels, f"{kind}_names")
+            count = np.bincount(codes[codes >= 0], minlength=len(names))
+            rows = [{"name": n, "faces": int(c)} for n, c in zip(names, count)]
+        out[f"{kind}s"] = rows
+    return out
 
 
 @main.group()

@@ -14,7 +14,8 @@ import numpy as np
 
 from nprcli.style.schema import Fill, color_rgb
 
-METHODS = ("toon", "sketch", "stipple", "hatch", "engrave")
+METHODS = ("toon", "sketch", "stipple", "hatch", "engrave", "section-hatch")
+NO_GBUFFER = ("section-hatch",)   # fills that cast their own rays only
 _SEED_SALT = {name: i + 101 for i, name in enumerate(METHODS)}
 
 
@@ -28,6 +29,7 @@ class FillContext:
     seed: int
     plotter: bool
     pen_px: float | None = None   # plotter pen width in px (plotter mode)
+    dpi: float = 96.0             # the page's: lengths given in mm become px
 
     @property
     def gbuffer(self):
@@ -67,36 +69,60 @@ def darkness(fill: Fill, gb, camera) -> np.ndarray:
 
 
 def object_ids(fill: Fill, mesh) -> np.ndarray | None:
-    """Object indices a fill is restricted to (None = all). Entries are object names, or decimal
-    indices for objects whose name does not match."""
+    """Object indices a fill is restricted to (None = all). Entries are glob patterns matched
+    against object names (and OBJ group names: see ``face_mask``), or decimal indices for
+    objects whose name does not match."""
     if not fill.objects:
         return None
+    from nprcli.mesh.labels import matches
     names = list(mesh.object_names)
+    groups = list(mesh.labels.group_names) if mesh.labels is not None else []
     ids = set()
     for entry in fill.objects:
-        if entry in names:
-            ids.update(i for i, n in enumerate(names) if n == entry)
+        hit = [i for i, n in enumerate(names) if matches((entry,), n)]
+        if hit:
+            ids.update(hit)
         elif entry.strip().isdigit() and int(entry) < len(names):
             ids.add(int(entry))
-        else:
+        elif not any(matches((entry,), g) for g in groups):
             from nprcli.errors import NprError
             raise NprError(f"fill {fill.type}: no object '{entry}' (objects: {', '.join(names)})")
     return np.array(sorted(ids), np.int64)
 
 
+def face_mask(fill: Fill, mesh) -> np.ndarray | None:
+    """(F,) bool: the faces this fill draws on (its objects, OBJ groups and materials), or
+    None for every face."""
+    if not fill.objects and not fill.materials:
+        return None
+    from nprcli.mesh.labels import matches
+    ok = np.ones(len(mesh.faces), bool)
+    labels = mesh.labels
+    if fill.objects:
+        ok = np.isin(mesh.face_object, object_ids(fill, mesh))
+        if labels is not None and labels.group_names:
+            hit = np.array([matches(tuple(fill.objects), g) for g in labels.group_names] + [False])
+            ok |= hit[labels.group]
+    if fill.materials:
+        names = labels.material_names if labels is not None else []
+        hit = np.array([matches(tuple(fill.materials), n) for n in names] + [matches(tuple(fill.materials), "")])
+        ok &= hit[labels.material] if labels is not None else hit[-1]
+    return ok
+
+
 def pixel_mask(fill: Fill, ctx: FillContext) -> np.ndarray:
-    """(H, W) bool: pixels of the objects this fill draws on."""
+    """(H, W) bool: pixels of the faces this fill draws on."""
     gb = ctx.gbuffer
-    ids = object_ids(fill, ctx.pipe.surface)
-    if ids is None:
+    ok = face_mask(fill, ctx.pipe.surface)
+    if ok is None:
         return gb.mask
-    return gb.mask & np.isin(gb.obj, ids)
+    return gb.mask & ok[np.maximum(gb.face, 0)]
 
 
 def coverage(fill: Fill, ctx: FillContext) -> np.ndarray:
-    """(H, W) coverage of this fill's objects (the object id is the centre sub-sample's)."""
+    """(H, W) coverage of this fill's faces (the face is the centre sub-sample's)."""
     gb = ctx.gbuffer
-    if not fill.objects:
+    if not fill.objects and not fill.materials:
         return gb.coverage
     return np.where(pixel_mask(fill, ctx), gb.coverage, 0.0)
 
@@ -124,14 +150,15 @@ def run_fills(style, pipe, seed: int, plotter: bool):
     from nprcli.fills.geometry import FillOutput
     out = FillOutput()
     stats = pipe.stats
-    _ = pipe.gbuffer   # every fill reads it (a stage of its own, with its own ray count)
+    if any(f.type not in NO_GBUFFER for f in style.fills):
+        _ = pipe.gbuffer   # the fills read it (a stage of its own, with its own ray count)
     caster = pipe.ray_caster
     for i, fill in enumerate(style.fills):
         pen_px = style.plotter.pen_width / 25.4 * style.page.dpi if plotter else None
-        ctx = FillContext(pipe, i, seed, plotter, pen_px)
+        ctx = FillContext(pipe, i, seed, plotter, pen_px, style.page.dpi)
         before = caster.rays_cast
         with stats.stage(f"fill_{fill.type}"):
-            part = importlib.import_module(f"{__name__}.{fill.type}").render(fill, ctx)
+            part = importlib.import_module(f"{__name__}.{fill.type.replace('-', '_')}").render(fill, ctx)
         rays = caster.rays_cast - before
         stats.count(f"rays_fill_{fill.type}", rays)
         stats.count("rays", rays)

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nprcli.fills import object_ids, rgb
+from nprcli.fills import face_mask, rgb
 from nprcli.fills.geometry import FillOutput
 from nprcli.style.shading import Layer, Mark
 
@@ -77,10 +77,10 @@ def particles(fill, ctx):
     pipe = ctx.pipe
     mesh = pipe.surface
     gb = ctx.gbuffer
-    ids = object_ids(fill, mesh)
+    ok = face_mask(fill, mesh)
     fpix = gb.face[gb.mask]
-    if ids is not None:
-        fpix = fpix[np.isin(mesh.face_object[fpix], ids)]
+    if ok is not None:
+        fpix = fpix[ok[fpix]]
     area = np.bincount(fpix, minlength=len(mesh.faces))
     vis = np.flatnonzero(area > 0)
     rng = ctx.rng(fill)

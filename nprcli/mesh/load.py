@@ -31,6 +31,7 @@ class RawObject:
     name: str
     vertices: np.ndarray
     faces: np.ndarray
+    labels: dict | None = None   # {"material" | "group": (codes (F,) int32, names)} (mesh/labels)
 
 
 def load_objects(path: str | os.PathLike) -> list[RawObject]:
@@ -98,8 +99,11 @@ def _fan(polys: list[list[int]]) -> np.ndarray:
 
 
 def _read_obj(p: Path) -> list[RawObject]:
+    from nprcli.mesh.labels import codes_from_breaks
     from nprcli.mesh.obj_reader import read_obj
-    vertices, idx, fcount, breaks = read_obj(p)
+    statements: dict = {}
+    vertices, idx, fcount, breaks = read_obj(p, statements)
+    polygon_labels = {k: codes_from_breaks(rows, len(fcount)) for k, rows in statements.items() if rows}
     nv = len(vertices)
     idx = np.where(idx > 0, idx - 1, nv + idx)
     # objects: split the face lines at 'o' statements
@@ -112,8 +116,17 @@ def _read_obj(p: Path) -> list[RawObject]:
             continue
         faces = _fan_flat(idx[line_start[a]:line_start[b]], fcount[a:b])
         if len(faces):
-            result.append(RawObject(name, vertices, faces))
+            result.append(RawObject(name, vertices, faces, _triangle_labels(polygon_labels, fcount, a, b)))
     return [_compact(o) for o in result] if len(result) > 1 else result
+
+
+def _triangle_labels(polygon_labels: dict, counts: np.ndarray, a: int, b: int) -> dict | None:
+    """Per-triangle label codes of polygons a..b (fan-triangulated as ``_fan_flat`` does)."""
+    if not polygon_labels:
+        return None
+    c = counts[a:b]
+    ntri = np.maximum(c - 2, 0)
+    return {k: (np.repeat(codes[a:b], ntri), names) for k, (codes, names) in polygon_labels.items()}
 
 
 def _fan_flat(idx: np.ndarray, counts: np.ndarray) -> np.ndarray:
@@ -134,7 +147,7 @@ def _compact(o: RawObject) -> RawObject:
     hit = np.bincount((o.faces - lo).reshape(-1)) > 0    # a count, not a sort: objects are big
     used = np.flatnonzero(hit)
     rank = np.cumsum(hit) - 1
-    return RawObject(o.name, o.vertices[used + lo], rank[o.faces - lo].astype(np.int64))
+    return RawObject(o.name, o.vertices[used + lo], rank[o.faces - lo].astype(np.int64), o.labels)
 
 
 def _read_off(p: Path) -> list[RawObject]:
@@ -171,5 +184,7 @@ def _read_trimesh(p: Path) -> list[RawObject]:
             continue
         v = np.asarray(geom.vertices, dtype=np.float64)
         v = v @ transform[:3, :3].T + transform[:3, 3]
-        result.append(RawObject(str(node), v, np.asarray(faces, dtype=np.int64)))
+        material = getattr(getattr(getattr(geom, "visual", None), "material", None), "name", None)
+        labels = {"material": (np.zeros(len(faces), np.int32), [str(material)])} if material else None
+        result.append(RawObject(str(node), v, np.asarray(faces, dtype=np.int64), labels))
     return result

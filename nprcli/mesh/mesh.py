@@ -729,6 +729,9 @@ class Mesh:
         mesh.assembly = Assembly(joined.vertex_sums, joined.v_off, boxes,
                                  [j if cleaned[i].faces is cleaned[j].faces else i for i, j in enumerate(repeat_of)])
         report.zero_area = int((mesh.face_areas <= mesh.area_epsilon).sum())
+        if any(o.labels for o in objects):
+            from nprcli.mesh.labels import recover
+            mesh.labels = recover(objects, mesh)   # materials and groups, face by face
         return mesh
 
     # --- scale -------------------------------------------------------------------------

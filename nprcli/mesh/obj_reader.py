@@ -86,6 +86,16 @@ class _Lines:
             raise ValueError(f"bad number '{bad[:40].decode('ascii', 'replace')}'")
         return values, counts
 
+    def word(self, word: str) -> np.ndarray:
+        """(L,) True for lines starting with ``word`` and a space (``usemtl``)."""
+        w = np.frombuffer(word.encode() + b" ", np.uint8)
+        s = self.start
+        ok = np.flatnonzero(s + len(w) <= len(self.b))
+        out = np.zeros(len(s), bool)
+        if len(ok):
+            out[ok] = (self.b[s[ok][:, None] + np.arange(len(w))] == w).all(axis=1)
+        return out
+
     def text_of(self, line: int) -> str:
         return self.b[self.start[line]:self.end[line]].tobytes().decode("utf-8", "replace").strip()
 
@@ -98,9 +108,11 @@ def _is_number(token: bytes, dtype) -> bool:
         return False
 
 
-def read_obj(p: Path):
+def read_obj(p: Path, labels: dict | None = None):
     """The objects of an OBJ file (``o`` statements split them), as
-    (name, vertices (V, 3), faces as flat indices (T,) and vertices per polygon (P,))."""
+    (name, vertices (V, 3), faces as flat indices (T,) and vertices per polygon (P,)).
+    ``labels``, when given, is filled with the ``usemtl`` and ``g`` statements:
+    {"material": [(polygons before it, name)], "group": [...]}."""
     raw = p.read_bytes()
     lines = _Lines(raw)
     if (lines.b >= 128).any():
@@ -118,4 +130,8 @@ def read_obj(p: Path):
     o_lines = np.flatnonzero(is_o)
     faces_before = np.cumsum(is_f, dtype=np.int64) - is_f
     breaks = [(int(faces_before[k]), lines.text_of(int(k))[2:].strip()) for k in o_lines]
+    if labels is not None:
+        for kind, rows, skip in (("material", lines.word("usemtl"), 7), ("group", lines.kind("g"), 2)):
+            labels[kind] = [(int(faces_before[k]), lines.text_of(int(k))[skip:].strip())
+                            for k in np.flatnonzero(rows)]
     return np.ascontiguousarray(vertices), idx, fcount, breaks

@@ -67,6 +67,7 @@ class Spec:
     items: Any = None
     min_items: int = 0
     cls: Optional[type] = None
+    hashed_at_default: bool = True  # False: left out of the style hash while at its default
 
 
 def opt(default, kind: str, desc: str, **kw):
@@ -136,6 +137,12 @@ class Select:
     qi: Optional[tuple] = opt(None, "array",
                               "inclusive quantitative-invisibility range [min, max]; overrides visibility",
                               nullable=True, items=(Spec("int", min=0), Spec("int", min=0)))
+    objects: list = opt([], "array", "only lines on these objects: glob patterns matched against object names "
+                        "(OBJ 'o', glTF nodes) and OBJ group names ('g'); empty = every object",
+                        items=Spec("str"), hashed_at_default=False)
+    materials: list = opt([], "array", "only lines on faces of these materials: glob patterns matched against "
+                          "OBJ 'usemtl' and glTF material names; empty = every material", items=Spec("str"),
+                          hashed_at_default=False)
 
     def _check(self):
         if self.qi is not None and self.qi[1] < self.qi[0]:
@@ -309,9 +316,13 @@ class LineSet:
 class Fill:
     """A surface fill drawn under the lines (see nprcli/fills)."""
 
-    type: str = opt("toon", "enum", "fill method", choices=("toon", "sketch", "stipple", "hatch", "engrave"))
-    objects: list = opt([], "array", "restrict the fill to these objects: names, or decimal indices as strings "
-                        "(e.g. '0'); empty = every object", items=Spec("str"))
+    type: str = opt("toon", "enum", "fill method",
+                    choices=("toon", "sketch", "stipple", "hatch", "engrave", "section-hatch"))
+    objects: list = opt([], "array", "restrict the fill to these objects: glob patterns matched against object "
+                        "and OBJ group names, or decimal indices as strings (e.g. '0'); empty = every object",
+                        items=Spec("str"))
+    materials: list = opt([], "array", "restrict the fill to faces of these materials (glob patterns); empty = "
+                          "every material", items=Spec("str"), hashed_at_default=False)
     light: Optional[tuple] = opt(None, "array", "direction toward the light in camera space (x right, y up, "
                                  "z toward the viewer); null = a headlight [0, 0, 1]", nullable=True,
                                  items=(num(), num(), num()))
@@ -351,6 +362,12 @@ class Fill:
     levels: int = opt(8, "int", "sketch: stroke textures in the table (density steps)", min=2, max=32)
     tile: int = opt(128, "int", "sketch: stroke texture size in px", min=16, max=1024)
     paper: bool = opt(True, "bool", "sketch: draw a paper texture over the whole page")
+    # section-hatch: the engineering hatching of cut faces
+    angle: float = opt(45.0, "float", "section-hatch: hatch angle in degrees (counter-clockwise on the page) of "
+                       "the first object; the next ones alternate to 180 - angle, then the spacing shrinks",
+                       min=0, max=180, hashed_at_default=False)
+    spacing_mm: float = opt(2.0, "float", "section-hatch: distance between hatch lines on the page, mm", gt=0,
+                            hashed_at_default=False)
 
     def _check(self):
         if self.light is not None and not any(self.light):
@@ -376,6 +393,10 @@ class Style:
                           min_items=1)
     plotter: Plotter = opt(Plotter, "object", "pen-plotter mode")
     fills: list = opt([], "array", "surface fills under the lines, drawn in order", items=Spec("object", cls=Fill))
+    sections: list = opt([], "array", "section planes [x, y, z, nx, ny, nz] (world units): the part of the model "
+                         "on the side the normal points to is removed and the cut closed by a face (line type "
+                         "'section'); the CLI --section replaces them", items=Spec("array", items=(num(),) * 6),
+                         hashed_at_default=False)
     seed: Optional[int] = opt(None, "int", "random seed; the CLI --seed wins; null = 0", nullable=True, min=0)
 
     def __post_init__(self):
@@ -389,6 +410,9 @@ class Style:
             if ls.name in seen:
                 return ("line_sets", i, "name"), f"duplicate line set name '{ls.name}'"
             seen.add(ls.name)
+        for i, p in enumerate(self.sections):
+            if not any(p[3:]):
+                return ("sections", i), "the plane normal [nx, ny, nz] must not be all zero"
         return None
 
     @property
@@ -603,9 +627,30 @@ def style_to_dict(style: Style) -> dict:
     return _plain(style)
 
 
+def _hashed(obj):
+    """Like ``_plain``, without the fields that leave the hash alone at their default (options
+    added later: a style that does not use them keeps the hash it had)."""
+    if is_dataclass(obj):
+        out = {}
+        for f in fields(obj):
+            value = getattr(obj, f.name)
+            if not spec_of(f).hashed_at_default and value == _default_of(f):
+                continue
+            out[f.name] = _hashed(value)
+        return out
+    if isinstance(obj, (list, tuple)):
+        return [_hashed(v) for v in obj]
+    return obj
+
+
+def _default_of(f: dataclasses.Field):
+    return f.default_factory() if f.default is dataclasses.MISSING else f.default
+
+
 def style_hash(style: Style) -> str:
-    """First 12 hex chars of the sha256 of the style's canonical JSON (all fields, incl. name)."""
-    blob = json.dumps(style_to_dict(style), sort_keys=True, separators=(",", ":"))
+    """First 12 hex chars of the sha256 of the style's canonical JSON (all fields, incl. name;
+    see ``_hashed``)."""
+    blob = json.dumps(_hashed(style), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()[:12]
 
 

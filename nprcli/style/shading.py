@@ -46,6 +46,13 @@ class Layer:
 def selects(ls: LineSet, s: Stroke) -> bool:
     if s.kind not in ls.select.types:
         return False
+    if ls.select.objects or ls.select.materials:
+        from nprcli.mesh.labels import matches
+        if ls.select.objects and not (matches(tuple(ls.select.objects), s.object_name)
+                                      or matches(tuple(ls.select.objects), s.group)):
+            return False
+        if ls.select.materials and not matches(tuple(ls.select.materials), s.material):
+            return False
     if ls.select.qi is not None:
         return ls.select.qi[0] <= s.qi <= ls.select.qi[1]
     v = ls.select.visibility

@@ -13,7 +13,8 @@ from nprcli.visibility.elementary import Elementary, Projected, point_on_piece
 @dataclass
 class Stroke:
     """One drawable line. xy: (N, 2) pixels; depth: (N,); xyz: (N, 3) world; normal: (N, 3);
-    face: (N,) carrying face of each point (of the piece it ends)."""
+    face: (N,) carrying face of each point (of the piece it ends); obj: its object; object_name,
+    material, group: the names line sets select by (mesh/labels; '' = none)."""
 
     kind: str
     qi: int
@@ -24,6 +25,9 @@ class Stroke:
     normal: np.ndarray
     face: np.ndarray
     obj: int = 0
+    object_name: str = ""
+    material: str = ""
+    group: str = ""
 
     def length(self) -> float:
         return float(np.hypot(*np.diff(self.xy, axis=0).T).sum()) if len(self.xy) > 1 else 0.0

@@ -12,9 +12,7 @@ _CHECKOUT = str(Path(__file__).resolve().parents[1])
 if _CHECKOUT not in sys.path:  # ``tests.support`` under plain ``pytest`` too (``python -m`` adds the cwd)
     sys.path.insert(0, _CHECKOUT)
 
-# MODELS is not used here: tests/test_degenerate_faces.py still reads it and write_obj from this
-# module (``from conftest import MODELS, write_obj``); drop it once that file imports tests.support.
-from tests.support import DATA, MODELS, icosphere, trimesh_parts, write_obj  # noqa: E402,F401
+from tests.support import DATA, icosphere, trimesh_parts, write_obj  # noqa: E402
 
 
 @pytest.fixture(scope="session")

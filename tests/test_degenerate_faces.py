@@ -11,7 +11,7 @@ import pytest
 from click.testing import CliRunner
 from scipy.spatial import cKDTree
 
-from conftest import MODELS, write_obj
+from tests.support import MODELS, write_obj
 from nprcli.mesh import mesh as mesh_mod
 from nprcli.cli.app import main
 from nprcli.mesh.mesh import Mesh

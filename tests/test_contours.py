@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from tests.support import icosphere, make_mesh, npr_json, render_strokes, trimesh_parts, write_obj
-
 from nprcli.camera import Camera
+from tests.support import icosphere, make_mesh, npr_json, render_strokes, trimesh_parts, write_obj
 
 W = H = 1000
 FOV = 30.0

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from nprcli.mesh import shapes
-from nprcli.mesh.curvature import LINE_SMOOTH, vertex_curvatures
 from nprcli.lines.features import TYPE_CODE
 from nprcli.lines.ridges import ridge_valley_segments
+from nprcli.mesh import shapes
+from nprcli.mesh.curvature import LINE_SMOOTH, vertex_curvatures
 
 
 def tube(radius=0.5, height=4.0, sections=64, rings=40):
@@ -121,8 +121,8 @@ def test_nefertiti_speed():
     path = MODELS / "nefertiti.obj"
     if not path.exists():
         raise FileNotFoundError(f"test model missing: {path}")
-    from nprcli.mesh.mesh import Mesh
     from nprcli.mesh.load import load_objects
+    from nprcli.mesh.mesh import Mesh
     mesh = Mesh.from_objects(load_objects(path))
     cn = mesh.corner_normals()
     t = time.perf_counter()

@@ -11,12 +11,12 @@ import pytest
 from click.testing import CliRunner
 from scipy.spatial import cKDTree
 
-from tests.support import MODELS, write_obj
-from nprcli.mesh import mesh as mesh_mod
 from nprcli.cli.app import main
-from nprcli.mesh.mesh import Mesh
+from nprcli.mesh import mesh as mesh_mod
 from nprcli.mesh.load import RawObject, load_objects
+from nprcli.mesh.mesh import Mesh
 from nprcli.mesh.shapes import icosphere
+from tests.support import MODELS, write_obj
 
 BUNNY = MODELS / "stanford-bunny.obj"
 TRANSFORMS = [(1.0, 0.0), (1e-3, 0.0), (1e5, 0.0), (1.0, 1e-3), (1.0, 1e5)]  # (scale, shift)

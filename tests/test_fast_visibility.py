@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.support import MODELS
 from nprcli.bench.scenes import two_sphere_scene
-from nprcli.visibility.fast import appel_qi, mislabelled_fraction, segment_lengths, zbuffer_qi
 from nprcli.pipeline import Features, Pipeline
+from nprcli.visibility.fast import appel_qi, mislabelled_fraction, segment_lengths, zbuffer_qi
+from tests.support import MODELS
 
 
 @pytest.fixture(scope="module")
@@ -21,8 +21,8 @@ def two_spheres():
 @pytest.fixture(scope="module")
 def bunny():
     from nprcli.camera import orbit_camera
-    from nprcli.mesh.mesh import Mesh
     from nprcli.mesh.load import load_objects
+    from nprcli.mesh.mesh import Mesh
 
     path = MODELS / "stanford-bunny.obj"
     if not path.exists():
@@ -48,7 +48,8 @@ def test_appel_bunny(bunny):
     r = appel_qi(p, verify_every=16)
     exact_rays = p.stats.counts["rays_visibility"]
     print(f"\nappel bunny: rays {r.rays} vs {exact_rays}, forced {r.forced}, events {r.events}, "
-          f"mislabelled {mislabelled_fraction(p, r.qi, ref):.4f}, QI differs {mislabelled_fraction(p, r.qi, ref, False):.4f}")
+          f"mislabelled {mislabelled_fraction(p, r.qi, ref):.4f}, "
+          f"QI differs {mislabelled_fraction(p, r.qi, ref, False):.4f}")
     assert r.rays < 0.5 * exact_rays                 # saves over half the rays
     assert mislabelled_fraction(p, r.qi, ref) < 0.01
     assert mislabelled_fraction(p, r.qi, ref, hidden_only=False) < 0.03

@@ -2,21 +2,20 @@
 
 from __future__ import annotations
 
-import re
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
 from PIL import Image
 
-from tests.support import MODELS, npr, npr_process, write_obj
-
 from nprcli.camera import Camera
 from nprcli.fills import run_fills
-from nprcli.pipeline import Pipeline
 from nprcli.mesh.shapes import as_mesh, icosphere
+from nprcli.pipeline import Pipeline
 from nprcli.style.schema import Fill, load_style, parse_style
+from tests.support import MODELS, npr, npr_process, write_obj
 
 FILL_STYLES = ["toon", "toon-highlight", "comic", "sketch", "stipple", "hatch", "engrave"]
 SIZE = 384

@@ -37,7 +37,15 @@ if str(REPO) not in sys.path:  # ``tests.oracle`` under plain ``pytest`` too
 
 from nprcli.cli.app import main  # noqa: E402  (the CLI under test; the oracle never imports nprcli)
 from tests.oracle.hidden_lines import (  # noqa: E402
-    CREASE_DEG, Projector, View, compare, dihedral_deg, edge_faces, is_flat_faced, oracle_lines)
+    CREASE_DEG,
+    Projector,
+    View,
+    compare,
+    dihedral_deg,
+    edge_faces,
+    is_flat_faced,
+    oracle_lines,
+)
 from tests.oracle.solids import build_solids, read_obj, write_obj  # noqa: E402
 
 SHARED_MODELS = REPO / ".." / "shared" / "models"

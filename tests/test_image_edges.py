@@ -10,10 +10,15 @@ import pytest
 
 from nprcli.bench.scenes import _point_segment_distance, sphere_scene
 from nprcli.camera import orbit_camera
-from nprcli.lines.image_edges import (detect_edges, headlight_shade, image_edge_polylines, polylines_to_segments,
-                                trace_polylines)
-from nprcli.pipeline import Features, Pipeline
+from nprcli.lines.image_edges import (
+    detect_edges,
+    headlight_shade,
+    image_edge_polylines,
+    polylines_to_segments,
+    trace_polylines,
+)
 from nprcli.mesh.shapes import as_mesh
+from nprcli.pipeline import Features, Pipeline
 
 
 def gbuffer(mesh, cam):

@@ -3,8 +3,8 @@
 import numpy as np
 
 from nprcli.camera import Camera
-from nprcli.pipeline import Features, Pipeline
 from nprcli.mesh.shapes import as_mesh, icosphere
+from nprcli.pipeline import Features, Pipeline
 
 
 def _circle_points(c0, r0, c1, r1, n=4000):
@@ -54,8 +54,8 @@ def test_copies_of_a_self_intersecting_object_match_a_full_search():
     """Translated copies reuse the first object's candidate pairs; what they find must equal
     searching every copy from scratch."""
     from nprcli.lines.intersections import intersection_segments
-    from nprcli.mesh.mesh import Mesh
     from nprcli.mesh.load import RawObject
+    from nprcli.mesh.mesh import Mesh
 
     (va, fa), (vb, fb) = icosphere(3), icosphere(3, 0.8, (0.9, 0.2, 0.1))  # one object through itself
     v = np.vstack([va, vb])
@@ -79,8 +79,8 @@ def test_copies_found_in_a_mesh_not_built_by_from_objects(monkeypatch):
     compared there, and what they find equals a full search."""
     from nprcli.lines import intersections
     from nprcli.lines.intersections import intersection_segments
-    from nprcli.mesh.mesh import Mesh
     from nprcli.mesh.load import RawObject
+    from nprcli.mesh.mesh import Mesh
 
     (va, fa), (vb, fb) = icosphere(3), icosphere(3, 0.8, (0.9, 0.2, 0.1))
     v = np.vstack([va, vb])

@@ -2,12 +2,10 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+from hypothesis import HealthCheck, given, settings, strategies as st
 from PIL import Image, ImageDraw
 
 from nprcli.marks.outline import fmt_num, polygons_to_svg_path, stroke_polygons
-
 
 # ---------------------------------------------------------------- helpers
 

@@ -5,14 +5,13 @@ or an unbounded point."""
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 from nprcli.camera import Camera
-from nprcli.mesh.mesh import Mesh
 from nprcli.mesh.load import RawObject
-from nprcli.pipeline import Features, Pipeline
+from nprcli.mesh.mesh import Mesh
 from nprcli.mesh.shapes import icosphere, torus
+from nprcli.pipeline import Features, Pipeline
 
 SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 W = H = 400

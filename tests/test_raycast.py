@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from nprcli.visibility import raycast
 from nprcli.mesh.shapes import as_mesh, icosphere
+from nprcli.visibility import raycast
 
 
 def _hits(caster, n=2000):

@@ -139,8 +139,8 @@ def test_npr_models_env(tmp_path, monkeypatch):
 def test_perspective_fit_keeps_model_inside_margin(view):
     """orbit_camera places the eye so every vertex projects inside the margin (5% of 400 px)."""
     from nprcli.camera import orbit_camera
-    from nprcli.mesh.mesh import Mesh
     from nprcli.mesh.load import load_objects
+    from nprcli.mesh.mesh import Mesh
 
     mesh = Mesh.from_objects(load_objects(MODELS / "suzanne.obj"))
     w = h = 400

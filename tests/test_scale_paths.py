@@ -5,13 +5,13 @@ per-face lookups without whole-mesh arrays, and the byte-level OBJ reader."""
 import numpy as np
 import pytest
 
-from nprcli.mesh import mesh as mesh_mod
 from nprcli.camera import Camera, orbit_camera
+from nprcli.mesh import mesh as mesh_mod
 from nprcli.mesh.corners import CornerNormals
-from nprcli.mesh.mesh import Mesh, unique_rows
 from nprcli.mesh.load import RawObject, load_objects
-from nprcli.pipeline import Features, Pipeline
+from nprcli.mesh.mesh import Mesh, unique_rows
 from nprcli.mesh.shapes import as_mesh, icosphere
+from nprcli.pipeline import Features, Pipeline
 
 
 def _cube():
@@ -131,7 +131,7 @@ f -1 -2 -3
 
 
 def _reference_obj(text):
-    verts, faces, names, cur = [], [], [], None
+    verts, faces, cur = [], [], None
     for line in text.splitlines():
         tok = line.replace("\t", " ").split()
         if not tok:

@@ -5,17 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.support import MODELS
 from nprcli.camera import Camera, orbit_camera
 from nprcli.lines.features import silhouette_edges
-from nprcli.mesh.shapes import as_mesh, icosphere, torus
 from nprcli.lines.silhouette_search import SilhouetteTracker, random_search, recall
+from nprcli.mesh.shapes import as_mesh, icosphere, torus
+from tests.support import MODELS
 
 
 @pytest.fixture(scope="module")
 def bunny():
-    from nprcli.mesh.mesh import Mesh
     from nprcli.mesh.load import load_objects
+    from nprcli.mesh.mesh import Mesh
 
     path = MODELS / "stanford-bunny.obj"
     if not path.exists():

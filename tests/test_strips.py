@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tests.support import assert_one_line_error, npr, npr_process
-from nprcli.marks import textures as stx
 from nprcli.errors import NprError, StyleError
-from nprcli.output.png import rasterize
+from nprcli.marks import textures as stx
 from nprcli.marks.strips import build_strip, profiled_polyline, render_textured, texcoord_u
+from nprcli.output.png import rasterize
+from nprcli.output.svg import mark_element
 from nprcli.style.schema import StrokeTexture, parse_style
 from nprcli.style.shading import Layer, Mark
-from nprcli.output.svg import mark_element
+from tests.support import assert_one_line_error, npr, npr_process
 
 
 def cross(a, b, c):

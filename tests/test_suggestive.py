@@ -4,14 +4,14 @@
 import numpy as np
 import pytest
 
-from nprcli.mesh import shapes
 from nprcli.camera import orbit_camera
 from nprcli.lines.chains import chain_segments
-from nprcli.mesh.curvature import LINE_SMOOTH, vertex_curvatures
 from nprcli.lines.features import TYPE_CODE
 from nprcli.lines.suggestive import SC_MIN_LENGTH_PX, radial_curvature, suggestive_segments
-
+from nprcli.mesh import shapes
+from nprcli.mesh.curvature import LINE_SMOOTH, vertex_curvatures
 from tests.support import MODELS  # ../shared/models or $NPR_MODELS
+
 VIEWS = [(0, 0), (35, 20), (120, -40), (200, 70), (300, 10)]
 
 
@@ -67,8 +67,8 @@ def test_segments_chain_through_shared_edge_keys():
 
 
 def load(name):
-    from nprcli.mesh.mesh import Mesh
     from nprcli.mesh.load import load_objects
+    from nprcli.mesh.mesh import Mesh
     path = MODELS / name
     if not path.exists():
         raise FileNotFoundError(f"test model missing: {name}")

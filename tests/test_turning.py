@@ -6,10 +6,19 @@ import math
 import numpy as np
 import pytest
 
-from tests.support import npr, npr_process
+from nprcli.marks.turning import (
+    LEFT,
+    RIGHT,
+    STRAIGHT,
+    apply_turning,
+    choose,
+    classify,
+    left_normal,
+    shape_polyline,
+    subdivide,
+)
 from nprcli.style.schema import StrokeShape, parse_style
-from nprcli.marks.turning import (LEFT, RIGHT, STRAIGHT, apply_turning, choose, classify, left_normal,
-                            shape_polyline, subdivide)
+from tests.support import npr, npr_process
 
 
 def turn_polyline(*turns_deg, seg=10.0):

@@ -9,11 +9,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from tests.support import (icosphere, make_mesh, npr, npr_json, render_strokes, stroke_length, trimesh_parts,
-                           write_obj)
-
 from nprcli.camera import Camera, orbit_camera
-
+from tests.support import icosphere, make_mesh, npr, npr_json, render_strokes, stroke_length, trimesh_parts, write_obj
 
 # ---------------------------------------------------------------- analytic helpers
 

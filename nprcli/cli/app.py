@@ -7,7 +7,7 @@ import json
 import click
 
 from nprcli.cli.options import ReportingGroup, floats as _floats, lines as _lines, size as _size
-from nprcli.cli.sheet import planes as _planes
+from nprcli.cli.sheet import planes as _planes, sheet
 from nprcli.errors import NprError
 
 
@@ -234,6 +234,7 @@ from nprcli.cli.edges import edges  # noqa: E402
 main.add_command(batch)
 main.add_command(diff)
 main.add_command(edges)
+main.add_command(sheet)
 
 if __name__ == "__main__":
     main()

@@ -28,6 +28,7 @@ BISECT = 6             # halvings of a visibility change: 1 px / 64
 MERGE_PX = 1e-6        # intervals of one line closer than this join
 OBJECT_TURN = 90.0     # odd objects: the angle turned this much
 PAIR_TURN = 15.0       # ... and every further pair of objects this much more
+EDGE_ON = 1e-6         # caps whose normal is this close to across the view (cosine) are not hatched
 
 
 def hatch_angles(fill, k: int) -> float:
@@ -53,6 +54,8 @@ def render(fill, ctx) -> FillOutput:
     for k, obj in enumerate(objects.tolist()):
         mine = faces[mesh.face_object[faces] == obj]
         for plane in np.unique(cut.face_cap[mine]).tolist():
+            if not faces_viewer(pipe.camera, cut.planes[plane], mesh.diagonal):
+                continue                         # seen from behind or edge-on: nothing to hatch
             tri = mine[cut.face_cap[mine] == plane]
             lines = hatch_segments(pipe.camera, mesh.vertices[mesh.faces[tri]], hatch_angles(fill, k), spacing)
             for xy in visible_runs(pipe, lines, cut.planes[plane]):
@@ -60,6 +63,14 @@ def render(fill, ctx) -> FillOutput:
                                   "section-hatch", 0))
     pipe.stats.count("section_hatch_lines", len(marks))
     return FillOutput(layers=[Layer(0, "section-hatch", marks, plotter=ctx.plotter)])
+
+
+def faces_viewer(camera, plane: np.ndarray, diagonal: float) -> bool:
+    """The cap of ``plane`` (point, normal) turns its front to the camera, not just its edge."""
+    point, normal = plane
+    if camera.ortho:
+        return float(-camera.forward @ normal) > EDGE_ON
+    return float((camera.eye - point) @ normal) > EDGE_ON * diagonal
 
 
 def hatch_segments(camera, tri: np.ndarray, angle_deg: float, spacing: float) -> np.ndarray:

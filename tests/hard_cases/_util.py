@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from nprcli.camera import Camera
-from nprcli.mesh.mesh import Mesh
 from nprcli.mesh.load import RawObject
+from nprcli.mesh.mesh import Mesh
 from nprcli.pipeline import Features, Pipeline
 
 UP_Y = np.array([0.0, 1.0, 0.0])

@@ -8,11 +8,11 @@ import json
 import numpy as np
 import pytest
 
-from tests.support import npr, write_obj
 from nprcli.camera import Camera
-from nprcli.mesh.mesh import Mesh
 from nprcli.mesh.load import load_objects
+from nprcli.mesh.mesh import Mesh
 from nprcli.mesh.shapes import icosphere
+from tests.support import npr, write_obj
 
 from ._util import UP_Y, assert_finite, render
 

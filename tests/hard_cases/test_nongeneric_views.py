@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from nprcli.camera import Camera
-from nprcli.visibility.raycast import RayCaster
 from nprcli.mesh.shapes import torus
 from nprcli.visibility.elementary import self_radius
+from nprcli.visibility.raycast import RayCaster
 
 from ._util import UP_Y, UP_Z, assert_finite, mesh_of, render, resample, torus_hidden
 

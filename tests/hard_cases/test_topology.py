@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from tests.support import npr, write_obj
 from nprcli.camera import Camera
 from nprcli.mesh.shapes import icosphere
+from tests.support import npr, write_obj
 
 from ._util import UP_Y, UP_Z, assert_finite, hausdorff, mesh_of, render, total_length, uv_sphere
 
@@ -27,7 +27,8 @@ def test_hemisphere_contour_ends_on_boundary(hemisphere, ortho):
     open visible contour (the dome's outline) whose two ends lie on the rim (z = 0) near the
     analytic rim contour points (±1, 0, 0) (ortho) or (±sqrt(1 - y0²), y0, 0), y0 = −1/|eye_y|
     (perspective: n·(C − x) = 0 on the rim), within one rim segment (2π/64: the rim vertices'
-    normals average only the faces above them, so they tilt up and the zero of d moves); the rim split exactly there (a T-junction) into two strokes: the near half
+    normals average only the faces above them, so they tilt up and the zero of d moves); the rim split
+    exactly there (a T-junction) into two strokes: the near half
     (y < 0) visible, the far half (y > 0) behind the dome with QI 1, of similar length."""
     e = np.radians(30.0)
     eye = 10.0 * np.array([0.0, -np.cos(e), np.sin(e)])

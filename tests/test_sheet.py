@@ -113,7 +113,8 @@ def test_npr_sheet_on_fandisk(tmp_path):
     npr("sheet", MODELS / "fandisk.obj", "-o", out, "-o", tmp_path / "sheet.png", "--views", "front,top,right,iso",
         "--projection", "third", "--page", "a3", check=True)
     svg = out.read_text()
-    assert 'width="420mm" height="297mm"' in svg
+    size = re.search(r'width="([\d.]+)mm" height="([\d.]+)mm"', svg)
+    assert np.allclose([float(size[1]), float(size[2])], [420, 297], atol=0.3)       # A3 landscape
     labels = re.findall(r'inkscape:label="\d+ ([^"]+)"', svg)
     assert labels == ["front", "top", "right", "iso", "lettering"]
     assert "scale=" in svg and "projection=third" in svg

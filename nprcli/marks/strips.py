@@ -20,7 +20,7 @@ Joins are triangle fans from the vertex (v = 0.5) to the outer rim (v = the oute
 running round the corner; caps are fans whose texture coordinates are an affine function of
 the position (u continuing past the end along the tangent, v across it).
 
-:func:`render_textured` rasterizes many strips at once, in numpy: every triangle is
+:func:`textured_coverage` rasterizes many strips at once, in numpy: every triangle is
 scan-converted (exact spans of sample centres per row from its barycentric coordinates), uv
 interpolated barycentrically, and the texture sampled bilinearly from the mip level matching
 the stroke width, all vectorized over the samples.  Where triangles overlap (joins, crossing
@@ -382,22 +382,34 @@ def _triangles(marks, s):
 
 
 def render_textured(marks, width: int, height: int, s: int):
-    """Rasterize textured marks (every ``m.texture`` a StrokeTexture) at ``s`` x supersampling.
+    """Dense form of :func:`textured_coverage`: (colour (H, W, 3) premultiplied 0..255,
+    coverage (H, W) 0..1)."""
+    colour = np.zeros((height, width, 3))
+    cover = np.zeros((height, width))
+    pix, cov, rgb = textured_coverage(marks, width, height, s)
+    cover.reshape(-1)[pix] = cov
+    colour.reshape(-1, 3)[pix] = rgb * 255.0
+    return colour, cover
+
+
+def textured_coverage(marks, width: int, height: int, s: int):
+    """Rasterize textured marks (every ``m.texture`` a StrokeTexture) at ``s`` x ``s`` samples
+    per pixel, touching only the samples under the strips.
 
     Scanline conversion in numpy, all triangles at once: for every (triangle, sample row) pair
     the span of sample centres with all barycentric coordinates >= 0 is solved exactly, the
     spans are expanded to samples, uv is interpolated (affine per triangle) and the texture
     sampled bilinearly from the mark's mip level.  Where triangles overlap (joins, crossing
-    strokes) a sample keeps the most ink.  Returns (colour (H, W, 3) premultiplied 0..255,
-    coverage (H, W) 0..1): the quantities of the box-reduced images of the plain PNG path.
+    strokes) a sample keeps the most ink.  Returns the pixels with ink as (flat pixel indices
+    ``row * width + col`` (K,) ascending, coverage (K,) in 0..1, premultiplied colour (K, 3) in
+    0..1): the box filter of the samples.
     """
     from nprcli.marks.textures import sample
 
-    colour = np.zeros((height, width, 3))
-    cover = np.zeros((height, width))
+    none = (np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 3)))
     got = _triangles(marks, s)
     if got is None:
-        return colour, cover
+        return none
     C, UV, owner, texs, mark_tex, mark_level = got
     Ws, Hs = width * s, height * s
     A = np.ones((len(C), 3, 3))
@@ -408,7 +420,7 @@ def render_textured(marks, width: int, height: int, s: int):
     ok = (np.abs(det) > 1e-9) & (yhi >= ylo)
     C, UV, owner, A, ylo, yhi = C[ok], UV[ok], owner[ok], A[ok], ylo[ok], yhi[ok]
     if len(C) == 0:
-        return colour, cover
+        return none
     Binv = np.linalg.inv(A)  # barycentric: lam = Binv @ [x, y, 1]
     M = np.transpose(UV, (0, 2, 1)) @ Binv  # uv = M @ [x, y, 1]
     # (triangle, row) pairs and the exact span of each row
@@ -433,7 +445,7 @@ def render_textured(marks, width: int, height: int, s: int):
     keep = span > 0
     tri, yc, i0, span = tri[keep], yc[keep], i0[keep], span[keep]
     if len(tri) == 0:
-        return colour, cover
+        return none
     # uv at each span's first sample, and its step per sample
     x0 = i0 + 0.5
     u0 = M[tri, 0, 0] * x0 + M[tri, 0, 1] * yc + M[tri, 0, 2]
@@ -459,19 +471,17 @@ def render_textured(marks, width: int, height: int, s: int):
     first = order[np.r_[True, ks[1:] != ks[:-1]]]
     key, cov, mk = key[first], cov[first].astype(np.float64), mk[first]
     py, px = np.divmod(key, Ws)
-    fidx = (py // s) * width + (px // s)
-    n = width * height
+    pix, inv = np.unique((py // s) * width + (px // s), return_inverse=True)
     norm = 1.0 / (s * s)
-    cover = (np.bincount(fidx, cov, minlength=n) * norm).reshape(height, width)
+    cover = np.bincount(inv, cov, minlength=len(pix)) * norm
     rgb = np.array([m.color for m in marks], np.float64).reshape(-1, 3)
     if (rgb == rgb[0]).all():
-        colour = cover[..., None] * (rgb[0] * 255.0)
+        colour = cover[:, None] * rgb[0]
     else:
         col = rgb[mk]
-        for ch in range(3):
-            colour[..., ch] = (np.bincount(fidx, cov * col[:, ch], minlength=n) * norm * 255.0
-                               ).reshape(height, width)
-    return colour, np.clip(cover, 0.0, 1.0)
+        colour = np.column_stack([np.bincount(inv, cov * col[:, ch], minlength=len(pix)) * norm
+                                  for ch in range(3)])
+    return pix, np.clip(cover, 0.0, 1.0), colour
 
 
 # ----------------------------------------------------------------- SVG -----

@@ -264,14 +264,39 @@ def test_hatch_only_where_the_cut_face_is_seen():
 
 # ----------------------------------------------------------------------- open meshes
 
-def test_open_mesh_is_cut_without_a_cap():
-    bunny = Mesh.from_objects(load_objects(MODELS / "stanford-bunny.obj"))
+@pytest.fixture(scope="module")
+def bunny():
+    return Mesh.from_objects(load_objects(MODELS / "stanford-bunny.obj"))
+
+
+def test_open_mesh_cut_through_its_holes_stays_open(bunny):
     c = bunny.bounds.mean(axis=0)
-    m = cut_mesh(bunny, [[c, np.array([0.0, 0.0, 1.0])]])
-    assert m.section.loops_open >= 1 and (m.section.face_cap < 0).all()
+    m = cut_mesh(bunny, [[c, np.array([0.0, 0.0, 1.0])]])     # through the holes in the bottom
+    assert m.section.loops_open >= 1 and m.section.loops_closed == 0 and (m.section.face_cap < 0).all()
     cam = Camera(c + np.array([0, 0, 0.5]), c, np.array([0.0, 1.0, 0.0]), 400, 400, 30.0)
     d = nprcli.render(m, STYLE_ALL, cam)
-    assert any(s.kind == "section" for s in d.strokes)
+    assert any(s.kind == "section" and not s.closed for s in d.strokes)
+
+
+def test_open_scan_is_capped_where_it_encloses_the_cut(bunny):
+    c = bunny.bounds.mean(axis=0)
+    n = np.array([0.0, 1.0, 0.0])                              # above the holes: a closed loop
+    m = cut_mesh(bunny, [[c, n]])
+    assert m.section.loops_closed == 1 and m.section.loops_open == 0
+    assert (m.section.face_cap >= 0).any()
+    expected = cross_section_area(bunny.vertices, bunny.faces, c, n)
+    assert abs(cap_area(m) - expected) < 1e-6 * expected
+
+
+def test_short_open_tube_cut_across_is_not_capped():
+    a = np.linspace(0, 2 * np.pi, 48, endpoint=False)
+    ring = np.c_[np.cos(a), np.sin(a)]
+    v = np.vstack([np.c_[ring, np.full(48, -0.25)], np.c_[ring, np.full(48, 0.25)]])
+    i = np.arange(48)
+    j = (i + 1) % 48
+    f = np.concatenate([np.c_[i, j, j + 48], np.c_[i, j + 48, i + 48]])   # a band, no ends
+    m = cut_mesh(mesh_of(v, f), parse_planes([(0, 0, 0, 0, 0, 1)]))
+    assert m.section.loops_closed == 1 and (m.section.face_cap < 0).all()
 
 
 def test_open_sheet_cut_in_half_gives_an_open_section_line():

@@ -6,10 +6,13 @@ vertex per crossed edge, shared by both faces of the edge, so the cut surface st
 Vertices within SNAP_RELATIVE of the diagonal from the plane are moved onto it, so no sliver
 thinner than that is ever made. The cut's outline is the set of edges on the plane that only
 one kept face has; chained, they are closed loops where the object is closed and open chains
-where it is open. The closed loops of a closed object are nested (even depth: outer boundary,
+where it is open. The closed loops of an object are nested (even depth: outer boundary,
 odd: hole) and triangulated into cap faces (mesh/triangulate) on the loops' own vertices, with
 the normal along the plane's: the part is a closed solid again, and the caps hide what is
-behind them like any surface. A second plane cuts the caps of the first like any face.
+behind them like any surface. An open object (a scan with holes, a sheet) is capped only where
+its surface nearly encloses the region (its winding number there, see ``_enclosed``): a
+bunny's body is, a sheet or a short tube is not. A second plane cuts the caps of the first
+like any face.
 
 The cut mesh records its planes and each face's cap label (:class:`SectionCut`); the outline
 is recovered on any mesh derived from it (refined near contours) by :func:`section_edges`:
@@ -28,6 +31,8 @@ from nprcli.mesh.triangulate import point_in_ring, signed_area, triangulate
 
 SNAP_RELATIVE = 1e-9       # vertices this close to a plane (x the diagonal) are moved onto it
 ON_PLANE_RELATIVE = 1e-7   # an open edge is on a plane when both ends are this close (x the diagonal)
+INSIDE_RELATIVE = 1e-4     # the winding number of an open part is taken this far (x the diagonal) inside a cap
+ENCLOSED = 0.5             # an open part's cut region is capped where its winding number exceeds this
 
 
 def parse_planes(values, where: str = "--section") -> np.ndarray:
@@ -110,10 +115,13 @@ def cut_mesh(mesh: Mesh, planes: np.ndarray) -> Mesh:
             loops = [c for c, is_loop in chains if is_loop]
             n_closed += len(loops)
             n_open += len(chains) - len(loops)
-            if not closed[o] or not loops:
+            if not loops:
                 continue
-            tris, bad = _caps(v, loops, point, normal)
+            regions, bad = _caps(v, loops, point, normal)
             forced += bad
+            if not closed[o]:       # an open object: only regions its surface nearly encloses
+                regions = [t for t in regions if _enclosed(mesh, o, v[t], normal)]
+            tris = np.concatenate(regions) if regions else np.zeros((0, 3), np.int64)
             caps.append(tris)
             cap_parent.append(np.full(len(tris), parent[mine[0, 2]]))   # its labels: a cut face's
         if caps:
@@ -259,9 +267,9 @@ def plane_basis(normal: np.ndarray) -> np.ndarray:
     return np.stack([u, np.cross(normal, u)])
 
 
-def _caps(v: np.ndarray, loops: list[np.ndarray], point, normal) -> tuple[np.ndarray, int]:
-    """Cap triangles (T, 3) over the closed loops of one object, wound along ``normal``, and
-    the number of forced ears."""
+def _caps(v: np.ndarray, loops: list[np.ndarray], point, normal) -> tuple[list[np.ndarray], int]:
+    """Cap triangles over the closed loops of one object, wound along ``normal``: one (T, 3)
+    array per region (an outer loop and its holes); and the number of forced ears."""
     basis = plane_basis(normal)
     rings = [(v[lp] - point) @ basis.T for lp in loops]
     area = np.array([signed_area(r) for r in rings])
@@ -288,8 +296,26 @@ def _caps(v: np.ndarray, loops: list[np.ndarray], point, normal) -> tuple[np.nda
             pts.append(rings[h] if area[h] < 0 else rings[h][::-1])
         t, bad = triangulate(pts[0], pts[1:])
         forced += bad
-        tris.append(np.concatenate(ids)[t])
-    return (np.concatenate(tris) if tris else np.zeros((0, 3), np.int64)), forced
+        if len(t):
+            tris.append(np.concatenate(ids)[t])
+    return tris, forced
+
+
+def _enclosed(mesh: Mesh, obj: int, tri: np.ndarray, normal: np.ndarray) -> bool:
+    """Whether the uncut object ``obj`` nearly encloses the cap region with triangles tri
+    (T, 3, 3): its generalized winding number (Jacobson et al. 2013) just inside the region's
+    largest triangle is above ENCLOSED in magnitude. A scan with a few holes is ~1 there; a
+    sheet, or a short open tube across its axis, is well below."""
+    area = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    p = tri[int(np.argmax(area))].mean(axis=0) - INSIDE_RELATIVE * mesh.diagonal * normal
+    f = mesh.faces[mesh.face_object == obj]
+    a, b, c = (mesh.vertices[f[:, k]] - p for k in range(3))
+    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
+    num = np.einsum("ij,ij->i", a, np.cross(b, c))
+    den = la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", b, c) * la \
+        + np.einsum("ij,ij->i", c, a) * lb
+    w = np.arctan2(num, den).sum() / (2 * np.pi)         # sum of solid angles / (4 pi)
+    return abs(w) > ENCLOSED
 
 
 # ------------------------------------------------------------------------- outlines ---

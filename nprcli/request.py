@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,8 +21,8 @@ from nprcli.lines.features import LINE_TYPES
 from nprcli.mesh.load import load_objects
 from nprcli.mesh.mesh import Mesh
 from nprcli.mesh.section import sectioned
-from nprcli.output.atomic import write_atomic
-from nprcli.output.formats import format_of  # noqa: F401  (callers of render name formats by path)
+from nprcli.output.atomic import OutputSet, check_destination, write_atomic
+from nprcli.output.formats import FORMATS, format_of  # noqa: F401  (callers of render name formats by path)
 from nprcli.pipeline import Features, Pipeline
 from nprcli.stats import Stats
 from nprcli.style.schema import Dash, LineSet, Select, Style, style_hash
@@ -56,6 +57,7 @@ class RenderRequest:
     camera_path: str | None = None             # JSON camera path file (one frame per camera)
     methods: dict = field(default_factory=dict)  # Features overrides: method, visibility, ...
     sections: list | None = None               # section planes (X, Y, Z, NX, NY, NZ); replace the style's
+    stats_path: str | None = None              # write the stats JSON here, in the same set as the outputs
 
 
 def build_fills(style: Style, pipe: Pipeline, seed: int, plotter: bool) -> FillOutput:
@@ -110,7 +112,10 @@ def make_camera(spec: CameraSpec, mesh: Mesh, width: int, height: int, margin: f
 def frame_path(path: str, frame: int) -> str:
     """``out.svg`` -> ``out-0007.svg``; a path with ``{frame}`` (format spec allowed) is formatted."""
     if "{frame" in path:
-        return path.format(frame=frame)
+        try:
+            return path.format(frame=frame)
+        except (ValueError, KeyError, IndexError, AttributeError) as exc:
+            raise NprError(f"{path}: bad {{frame}} field in the output name ({exc})") from None
     p = Path(path)
     return str(p.with_name(f"{p.stem}-{frame:04d}{p.suffix}"))
 
@@ -150,10 +155,41 @@ def load_camera_path(path: str, width: int, height: int, spec: CameraSpec) -> li
     return cams
 
 
-def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = None) -> dict:
-    """Run one render (or a frame sequence) and write every requested output atomically.
-    Returns the stats dict (summed over frames)."""
+def is_sequence(req: RenderRequest) -> bool:
+    return bool(req.frames or req.camera_path)
+
+
+def check_outputs(req: RenderRequest) -> None:
+    """Every output (and the stats file) can be written and names a known format: checked
+    before any work, so a run never fails on its last output after replacing the first."""
+    paths = [(frame_path(p, 0) if is_sequence(req) else p, fmt) for p, fmt in req.outputs]
+    seen = set()
+    for path, fmt in paths + ([(req.stats_path, "json")] if req.stats_path else []):
+        if fmt not in FORMATS:
+            raise NprError(f"{path}: unknown output format '{fmt}' (known: {', '.join(FORMATS)})")
+        key = os.path.normcase(os.path.abspath(path))
+        if key in seen:
+            raise NprError(f"{path}: the same output is given twice")
+        seen.add(key)
+        check_destination(path)
+
+
+def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = None,
+           outputs: OutputSet | None = None) -> dict:
+    """Run one render (or a frame sequence) and write every requested output. Returns the
+    stats dict (summed over frames).
+
+    The outputs of the whole run (every frame of a sequence, and the stats file) are one set:
+    they replace the old files together once all are written, so a failed or interrupted run
+    leaves every old output as it was. With ``outputs`` given, the files are staged in it and
+    the caller commits (and may add files of its own first)."""
+    if outputs is None:
+        with OutputSet() as own:
+            result = render(req, stats, mesh, own)
+            own.commit()
+        return result
     stats = stats or Stats()
+    check_outputs(req)
     style = effective_style(req)
     check_line_types(style)
     mesh = sectioned(load_model(req.model, stats, mesh), style.sections, stats)
@@ -163,7 +199,7 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
         cameras = frame_cameras(req, mesh, int(width), int(height), margin)
     except ValueError as exc:
         raise NprError(f"{req.model}: bad camera ({exc})") from None
-    sequence = len(cameras) > 1 or bool(req.frames) or bool(req.camera_path)
+    sequence = len(cameras) > 1 or is_sequence(req)
     caster = tracker = None
     json_out = any(fmt == "json" for _, fmt in req.outputs)   # JSON lists every stroke, hidden too
     for k, camera in enumerate(cameras):
@@ -171,13 +207,15 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
                                   all_strokes=json_out)
         for path, fmt in req.outputs:
             with stats.stage(f"write_{fmt}"):
-                write_atomic(frame_path(path, k) if sequence else path, drawing.encode(fmt))
+                outputs.add(frame_path(path, k) if sequence else path, drawing.encode(fmt))
         # the BVH, the view-independent topology and the silhouette search carry over
         if pipe.caster is not None and pipe.caster.mesh is mesh:
             caster = pipe.caster
         tracker = pipe.tracker
     if sequence:
         stats.count("frames", len(cameras))
+    if req.stats_path:
+        outputs.add(req.stats_path, stats_json(stats.as_dict()))
     return stats.as_dict()
 
 
@@ -248,10 +286,13 @@ def styled_strokes(style: Style, strokes: list, camera: Camera) -> list[list[Sty
     return out
 
 
+def stats_json(stats: dict) -> bytes:
+    return (json.dumps(stats, indent=2) + "\n").encode()
+
+
 def write_stats(dest: str, stats: dict) -> None:
-    text = json.dumps(stats, indent=2) + "\n"
     if dest == "-":
         import sys
-        sys.stdout.write(text)
+        sys.stdout.write(stats_json(stats).decode())
     else:
-        write_atomic(dest, text.encode())
+        write_atomic(dest, stats_json(stats))

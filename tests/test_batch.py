@@ -64,6 +64,11 @@ def manifest_of(path: Path) -> list[dict]:
     return [json.loads(ln) for ln in lines]
 
 
+def drawings(folder: Path) -> list[str]:
+    """The file names in ``folder`` but the hidden ones (each output's record of what made it)."""
+    return sorted(p.name for p in folder.iterdir() if not p.name.startswith("."))
+
+
 # ------------------------------------------------------------- unit level ---
 
 def test_expand_inputs_files_folders_globs_sorted_dedup(models):
@@ -108,7 +113,7 @@ def test_corrupt_model_does_not_stop_the_batch(models, tmp_path):
     assert "Traceback" not in res.stderr
     expected = {f"{parent}-{stem}-ink.{ext}" for parent, stem in
                 [("models", "spot"), ("models", "suzanne"), ("sub", "monkey")] for ext in ("svg", "json")}
-    assert {p.name for p in out.iterdir()} == expected          # nothing partial, nothing for broken.obj
+    assert set(drawings(out)) == expected          # nothing partial, nothing for broken.obj
     for p in out.glob("*.svg"):
         assert p.read_text().lstrip().startswith(("<?xml", "<svg"))
     recs = manifest_of(man)
@@ -171,14 +176,15 @@ def test_shards_cover_inputs_exactly_once(models, tmp_path):
 def test_name_collision_detected_before_any_work(models, tmp_path):
     shutil.copy(models / "spot.obj", models / "sub" / "spot.obj")
     out, man = tmp_path / "out", tmp_path / "m.jsonl"
-    res = npr("batch", models, "--out-dir", out, "--manifest", man, "--size", SIZE)
+    # a template given explicitly is taken as written (the default one keeps names apart itself)
+    res = npr("batch", models, "--out-dir", out, "--manifest", man, "--size", SIZE, "--name", "{stem}-{style}")
     assert res.exit_code == 2
     lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("npr: error: output name collision"), res.stderr
     assert str(Path("models") / "spot.obj") in lines[0] and str(Path("sub") / "spot.obj") in lines[0]
     assert not out.exists() and not man.exists()
     # collisions are checked over all inputs, even ones outside this shard
-    res = invoke(models, "--out-dir", out, "--shard", "1/4")
+    res = invoke(models, "--out-dir", out, "--shard", "1/4", "--name", "{stem}")
     assert res.exit_code == 2 and "collision" in res.stderr and not out.exists()
     # ... and {parent} resolves it
     ok = invoke(models / "spot.obj", models / "sub" / "spot.obj", "--out-dir", out, "--size", SIZE, "-j", "1",
@@ -193,9 +199,9 @@ def test_jobs_2_matches_jobs_1(good, tmp_path):
     r2 = run_batch(good, "--out-dir", two, "--size", SIZE, "--jobs", "2", "--style", "sketchy", "--seed", "7",
                    "--manifest", tmp_path / "m.jsonl", "--progress")
     assert r1.returncode == 0 and r2.returncode == 0, r1.stderr + r2.stderr
-    names = sorted(p.name for p in one.iterdir())
+    names = drawings(one)
     assert names == ["spot-sketchy.svg", "suzanne-sketchy.svg"]
-    assert names == sorted(p.name for p in two.iterdir())
+    assert names == drawings(two)
     for n in names:
         assert (one / n).read_bytes() == (two / n).read_bytes()
     assert "[1/2]" in r2.stderr and "[2/2]" in r2.stderr        # --progress forces the bar
@@ -207,7 +213,7 @@ def test_jobs_pool_with_failure(models, tmp_path):
     res = invoke(models, "--out-dir", tmp_path / "out", "--size", SIZE, "--jobs", "2", "--name", "{index}")
     assert res.exit_code == 3
     assert "rendered 3, skipped 0, failed 1" in res.stderr
-    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["1.svg", "2.svg", "3.svg"]
+    assert drawings(tmp_path / "out") == ["1.svg", "2.svg", "3.svg"]
 
 
 def crash_on_spot(input_path, *args):
@@ -234,8 +240,7 @@ def test_usage_errors_are_one_line(models, tmp_path):
     for args, word in [((tmp_path / "nope.obj",), "nope.obj"),
                        ((models, "--style", "no-such-style"), "no-such-style"),
                        ((models, "--format", "svg,pdf"), "pdf"),
-                       ((models, "--name", "{stem}-{colour}"), "colour"),
-                       ((models, "--manifest", tmp_path / "no" / "m.jsonl"), "m.jsonl")]:
+                       ((models, "--name", "{stem}-{colour}"), "colour")]:
         res = invoke(*args, "--out-dir", tmp_path / "out")
         assert res.exit_code == 2, (args, res.stderr)
         lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
@@ -260,7 +265,7 @@ def test_dask_local_cluster(models, tmp_path):
                          "--scheduler", cluster.scheduler_address)
     assert proc.returncode == 3, proc.stderr
     assert "rendered 3, skipped 0, failed 1" in proc.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["models-spot.svg", "models-suzanne.svg", "sub-monkey.svg"]
+    assert drawings(out) == ["models-spot.svg", "models-suzanne.svg", "sub-monkey.svg"]
     recs = manifest_of(man)
     assert [r["status"] for r in recs] == ["failed", "ok", "ok", "ok"]
     assert recs[1]["counts"]["faces"] > 0

@@ -81,12 +81,13 @@ def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, 
         raise NprError("--frames: say how the camera moves (--orbit or --camera-path)")
     req = RenderRequest(model, outs, st, cam, size, lines, hidden, seed, tolerance, frames, camera_path,
                         dict(method=method, image_edges=image_edges, visibility=visibility,
-                             silhouette_search=silhouette_search, fraction=fraction))
+                             silhouette_search=silhouette_search, fraction=fraction),
+                        stats_path=stats_dest if stats_dest != "-" else None)
     if method == "image" and not lines:
         req.lines = ["image-edge"]
     req.sections = list(sections) or None
     stats = run(req)
-    if stats_dest:
+    if stats_dest == "-":
         write_stats(stats_dest, stats)
 
 

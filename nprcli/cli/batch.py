@@ -11,7 +11,7 @@ import sys
 
 import click
 
-from nprcli.cli.options import floats as _floats, lines as _lines, size as _size
+from nprcli.cli.options import ReportingCommand, floats as _floats, lines as _lines, size as _size
 from nprcli.errors import NprError
 
 
@@ -45,18 +45,21 @@ def parse_formats(text: str) -> list[str]:
 
 
 
-@click.command()
+@click.command(cls=ReportingCommand)
 @click.argument("inputs", nargs=-1, required=True)
 @click.option("--style", default=None, help="Bundled style name or a style YAML file (see 'npr style list').")
 @click.option("--out-dir", "-d", "out_dir", required=True, help="Folder for the outputs (created if missing).")
 @click.option("--format", "formats", default="svg", show_default=True,
               help="Comma list of output formats: svg, png, json.")
-@click.option("--name", "template", default="{stem}-{style}", show_default=True,
-              help="Output name template, without extension. Fields: {stem} {style} {frame} {parent} {index}.")
+@click.option("--name", "template", default=None,
+              help="Output name template, without extension. Fields: {stem} {ext} {style} {frame} {parent} "
+                   "{index}. Default {stem}-{style}, with the extension or folder added where two inputs "
+                   "would collide.")
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
               help="Parallel worker processes (default: the usable cores).")
 @click.option("--manifest", default=None, help="Write one JSON line per input to this .jsonl file.")
-@click.option("--skip-existing", is_flag=True, help="Skip inputs whose outputs all exist.")
+@click.option("--skip-existing", is_flag=True,
+              help="Skip inputs whose outputs all exist, complete, from the same input, style, options and npr.")
 @click.option("--shard", default=None, help="I/N: take only every N-th input, starting at the I-th (1-based).")
 @click.option("--progress/--no-progress", default=None,
               help="Progress line on stderr (default: only when stderr is a terminal).")
@@ -101,14 +104,14 @@ def _run(inputs, style, out_dir, formats, template, jobs, manifest, skip_existin
     paths = b.expand_inputs(inputs)
     all_jobs = b.plan(paths, out_dir, template, st.name, fmts)   # collisions over ALL inputs
     todo = b.take_shard(all_jobs, shard_spec)
-    if manifest:
-        b.check_manifest_dest(manifest)
     if os.path.exists(out_dir) and not os.path.isdir(out_dir):
         raise NprError(f"--out-dir {out_dir}: exists and is not a folder")
     try:
         os.makedirs(out_dir, exist_ok=True)
     except OSError as exc:
         raise NprError(f"--out-dir {out_dir}: cannot create folder ({exc.strerror})") from None
+    if manifest:
+        b.prepare_manifest_dest(manifest)
 
     opt = b.BatchOptions(style=st, camera={"view": view, "up": up, "fov": fov, "ortho": ortho,
                                            "margin": margin},
@@ -124,7 +127,7 @@ def _run(inputs, style, out_dir, formats, template, jobs, manifest, skip_existin
     if manifest:
         b.write_manifest(manifest, records)
     head, failures = b.summary(records)
-    click.echo(head, err=True)
+    click.echo(head + b.naming_note(todo), err=True)
     for err in failures:
         click.echo(f"  failed: {err}", err=True)
     return b.exit_code(records)

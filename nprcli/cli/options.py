@@ -51,14 +51,21 @@ def lines(ctx, param, value):
     return types
 
 
+EXIT_INTERRUPTED = 130   # 128 + SIGINT, what shells report for a job stopped by Ctrl-C
+
+
 def run_reporting_errors(invoke):
-    """Run ``invoke()``; an NprError becomes one ``npr: error:`` line and its exit code, any
-    other exception one ``npr: internal error:`` line (exit 70) unless NPR_DEBUG is set."""
+    """Run ``invoke()``; an NprError becomes one ``npr: error:`` line and its exit code, Ctrl-C
+    one ``npr: interrupted`` line (exit 130), any other exception one ``npr: internal error:``
+    line (exit 70) unless NPR_DEBUG is set."""
     try:
         return invoke()
     except NprError as exc:
         click.echo(f"npr: error: {exc}", err=True)
         sys.exit(exc.exit_code)
+    except KeyboardInterrupt:
+        click.echo("npr: interrupted", err=True)
+        sys.exit(EXIT_INTERRUPTED)
     except (click.ClickException, click.exceptions.Exit, click.exceptions.Abort, SystemExit):
         raise
     except BrokenPipeError:  # `npr info m.obj | head`: the reader left, nothing is wrong
@@ -71,13 +78,44 @@ def run_reporting_errors(invoke):
         sys.exit(70)
 
 
-class ReportingCommand(click.Command):
+# click >= 8.2 raises this for a group called without a command (older ones print the help)
+_NoArgsIsHelp = getattr(click.exceptions, "NoArgsIsHelpError", ())
+
+
+class OneLineUsageErrors:
+    """As the program's entry point: a usage error (bad value, misspelt option, missing
+    argument) is one ``npr: error:`` line with click's message and did-you-mean, exit 2, and
+    Ctrl-C while parsing is ``npr: interrupted``, exit 130. ``--help`` is unchanged."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode, **extra)
+        try:
+            code = super().main(args, prog_name, complete_var, False, **extra)
+        except _NoArgsIsHelp as exc:   # a bare ``npr`` or ``npr style``: the help, as click shows it
+            exc.show()
+            sys.exit(exc.exit_code)
+        except click.UsageError as exc:
+            click.echo(f"npr: error: {exc.format_message()}", err=True)
+            sys.exit(exc.exit_code)
+        except click.ClickException as exc:
+            exc.show()
+            sys.exit(exc.exit_code)
+        except (click.exceptions.Abort, KeyboardInterrupt):
+            click.echo("npr: interrupted", err=True)
+            sys.exit(EXIT_INTERRUPTED)
+        # without standalone mode click returns the exit code of --help, --version or
+        # ctx.exit(); the commands themselves return None
+        sys.exit(code if isinstance(code, int) else 0)
+
+
+class ReportingCommand(OneLineUsageErrors, click.Command):
     """A command that reports errors as one line also when run on its own."""
 
     def invoke(self, ctx):
         return run_reporting_errors(lambda: super(ReportingCommand, self).invoke(ctx))
 
 
-class ReportingGroup(click.Group):
+class ReportingGroup(OneLineUsageErrors, click.Group):
     def invoke(self, ctx):
         return run_reporting_errors(lambda: super(ReportingGroup, self).invoke(ctx))

@@ -10,10 +10,13 @@ FORMATS = ("svg", "png", "json")
 
 
 def format_of(path: str, fmt: str | None, formats=FORMATS) -> str:
-    """Output format: ``fmt`` if given, else the file's extension (one of ``formats``)."""
-    if fmt:
-        return fmt
+    """Output format: ``fmt`` if given, else the file's extension (one of ``formats``). A
+    format that contradicts a known extension (``x.png`` as SVG) is an error."""
     ext = Path(path).suffix.lower().lstrip(".")
+    if fmt:
+        if ext in formats and ext != fmt:
+            raise NprError(f"{path}: format {fmt} contradicts the extension '.{ext}'")
+        return fmt
     if ext not in formats:
         names = ", ".join("." + f for f in formats)
         raise NprError(f"{path}: cannot tell the output format from '.{ext}' (use {names} or --format)")

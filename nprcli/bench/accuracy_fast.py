@@ -15,7 +15,7 @@ from nprcli.mesh.shapes import as_mesh, icosphere
 from nprcli.pipeline import Features, Pipeline
 
 # the bunny scan from the shared test models (beside the project, or $NPR_MODELS)
-BUNNY = str(Path(os.environ.get("NPR_MODELS") or Path(__file__).resolve().parents[2] / "shared" / "models")
+BUNNY = str(Path(os.environ.get("NPR_MODELS") or Path(__file__).resolve().parents[3] / "shared" / "models")  # checkout/../shared
             / "stanford-bunny.obj")
 
 

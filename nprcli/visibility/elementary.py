@@ -262,7 +262,7 @@ def _qi_on_pieces(proj: Projected, seg: Segments, piece: np.ndarray, t: np.ndarr
                                   sheet_max_turn=max_turn, cap=cap)
 
 
-SHEET_TYPES = tuple(TYPE_CODE[k] for k in ("contour", "silhouette", "boundary", "crease"))
+SHEET_TYPES = tuple(TYPE_CODE[k] for k in ("contour", "silhouette", "boundary", "crease", "section"))
 EDGE_SHEET_MAX_TURN = np.radians(30.0)  # a mesh edge's grazing sheet bends at most this much
 
 

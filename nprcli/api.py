@@ -42,7 +42,8 @@ def as_style(style: StyleLike) -> Style:
 def render(model: str | os.PathLike | Mesh, style: StyleLike = None, camera: Camera | None = None, *,
            view: tuple[float, float] | None = None, size: tuple[int, int] | None = None,
            lines: Sequence[str] | None = None, seed: int | None = None, hidden: bool = False,
-           tolerance: float | None = None, full_qi: bool = False, sections=None) -> Drawing:
+           tolerance: float | None = None, full_qi: bool = False, sections=None, plotter: bool = False,
+           page: str | None = None, landscape: bool = False, margin_mm: float | None = None) -> Drawing:
     """Render one view of ``model`` (a path or a mesh from :func:`load`) into a Drawing.
 
     style: see :func:`as_style`. camera: a :class:`Camera` (its width and height are the image
@@ -55,8 +56,12 @@ def render(model: str | os.PathLike | Mesh, style: StyleLike = None, camera: Cam
     strokes (the ``qi`` of ``to_json()``, as ``npr render -o x.json`` does) instead of
     stopping at the first. sections: section planes, rows (x, y, z, nx, ny, nz) (the style's
     ``sections`` by default): what lies on the side of the normal is removed and the cut closed.
+    plotter: what a pen plotter draws (the style's plotter mode, see README "Plotting"). page:
+    a paper (``"a4"``, ``"letter"``, ``"300x200mm"``) the drawing is fitted to, ``landscape``
+    across, ``margin_mm`` from every edge (the style's page otherwise).
     """
     from nprcli.mesh.section import sectioned
+    from nprcli.page import page_layout
     from nprcli.request import CameraSpec, RenderRequest, draw_view, effective_style, load_model, make_camera
 
     stats = Stats()
@@ -65,13 +70,14 @@ def render(model: str | os.PathLike | Mesh, style: StyleLike = None, camera: Cam
                         camera=CameraSpec(view=tuple(view) if view is not None else None),
                         size=tuple(size) if size is not None else None,
                         lines=list(lines) if lines is not None else None, hidden=hidden, seed=seed,
-                        tolerance=tolerance, sections=sections)
+                        tolerance=tolerance, sections=sections, plotter=plotter, paper=page,
+                        landscape=landscape, margin_mm=margin_mm)
     st = effective_style(req)
     mesh = model if isinstance(model, Mesh) else load_model(req.model, stats)
     mesh = sectioned(mesh, st.sections, stats)
     if camera is None:
-        width, height = req.size or st.page.size or (1024, 1024)
-        camera = make_camera(req.camera, mesh, int(width), int(height), st.page.margin)
+        layout = page_layout(st.page, req.size)
+        camera = make_camera(req.camera, mesh, layout.width, layout.height, layout.margin)
     drawing, _ = draw_view(req, st, mesh, camera, stats, int(camera.width), int(camera.height),
                            all_strokes=full_qi)
     return dataclasses.replace(drawing, stats=stats.as_dict())

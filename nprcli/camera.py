@@ -111,7 +111,8 @@ class Camera:
 def orbit_camera(vertices: np.ndarray, width: int, height: int, view=DEFAULT_VIEW, fov_deg=30.0,
                  ortho=False, margin=0.05, up=(0.0, 1.0, 0.0), target=None, bounds=None) -> Camera:
     """A camera orbiting the bounding-box centre at (azimuth, elevation) degrees, placed so that
-    every vertex fits inside the image with ``margin`` (fraction of the image) on each side.
+    every vertex fits inside the image with ``margin`` (fraction of the image) on each side,
+    or ``(margin_x, margin_y)``: fractions of the width and of the height (a margin in mm).
     ``bounds`` (2, 3): the vertices' box, when known."""
     lo, hi = (vertices.min(0), vertices.max(0)) if bounds is None else (bounds[0], bounds[1])
     centre = 0.5 * (lo + hi) if target is None else np.asarray(target, np.float64)
@@ -127,7 +128,8 @@ def orbit_camera(vertices: np.ndarray, width: int, height: int, view=DEFAULT_VIE
     # fit every vertex (a bounding box's corners are not part of the model's image)
     sample = vertices if len(vertices) <= 400_000 else vertices[:: len(vertices) // 400_000 + 1]
     probe = Camera(centre + direction, centre, up, width, height, fov_deg, ortho)
-    fill = max(1e-6, 1.0 - 2.0 * margin)
+    margin_x, margin_y = margin if isinstance(margin, (tuple, list)) else (margin, margin)
+    fill_x, fill_y = max(1e-6, 1.0 - 2.0 * margin_x), max(1e-6, 1.0 - 2.0 * margin_y)
     aspect = width / height
     radius = float(np.linalg.norm(hi - lo)) * 0.5 or 1.0
     if ortho:
@@ -135,12 +137,12 @@ def orbit_camera(vertices: np.ndarray, width: int, height: int, view=DEFAULT_VIE
         mid_x = 0.5 * (c[:, 0].max() + c[:, 0].min())
         mid_y = 0.5 * (c[:, 1].max() + c[:, 1].min())
         centre = centre + probe.right * mid_x + probe.true_up * mid_y   # centre the image of the model
-        half_h = max(0.5 * np.ptp(c[:, 1]), 0.5 * np.ptp(c[:, 0]) / aspect) / fill
+        half_h = max(0.5 * np.ptp(c[:, 1]) / fill_y, 0.5 * np.ptp(c[:, 0]) / aspect / fill_x)
         half_h = max(half_h, 1e-9 * radius)
         dist = 3.0 * radius + float(np.abs(c[:, 2]).max())
         return Camera(centre + direction * dist, centre, up, width, height, fov_deg, True, 2 * half_h)
-    tan_v = np.tan(np.radians(fov_deg) / 2) * fill
-    tan_h = tan_v * aspect
+    tan_v = np.tan(np.radians(fov_deg) / 2) * fill_y
+    tan_h = np.tan(np.radians(fov_deg) / 2) * aspect * fill_x
     dist = radius
     c0 = (sample - centre) @ probe.rotation.T
     start = centre

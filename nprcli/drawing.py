@@ -39,7 +39,9 @@ class Drawing:
     line layers, numbered 1, 2, ... in drawing order; strokes: every stroke of the view;
     styled: per stroke, the line sets that draw it (empty for strokes no line set selects);
     fills: the fill geometry; meta: generator, model, style, style hash, seed; pen_px: the
-    plotter pen width in px (None outside plotter mode); stats: stage times and counters.
+    plotter pen width in px (None outside plotter mode); stats: stage times and counters;
+    page_mm: the paper's (width, height) in mm when the page is a paper size (None: the
+    image's px at dpi).
     """
 
     width: int
@@ -54,6 +56,14 @@ class Drawing:
     camera: Camera
     pen_px: float | None = None
     stats: dict = field(default_factory=dict)
+    page_mm: tuple[float, float] | None = None
+
+    @property
+    def size_mm(self) -> tuple[float, float]:
+        """The page's (width, height) in mm: the paper, or the image's pixels at ``dpi``."""
+        if self.page_mm is not None:
+            return self.page_mm
+        return self.width * 25.4 / self.dpi, self.height * 25.4 / self.dpi
 
     def to_svg(self) -> bytes:
         """The SVG document (deterministic bytes)."""
@@ -95,10 +105,15 @@ class Drawing:
         write_atomic(path, self.encode(format_of(str(path), format)))
 
 
-def compose(fill_layers: list[Layer], line_layers: list[Layer]) -> list[Layer]:
+def compose(fill_layers: list[Layer], line_layers: list[Layer], fills: FillOutput | None = None) -> list[Layer]:
     """Fill layers under line layers, numbered 1, 2, ... once, in drawing order (the SVG layer
-    ids and labels, and the plotter's pen order)."""
+    ids and labels, and the plotter's pen order). The fill layer of ``fills`` (its regions
+    and underlay marks), when it has any, draws first and is number 1 (``fills.index``): no
+    two layers share a number, so vpype keeps each apart."""
+    first = 1
+    if fills is not None and fills.underlay:
+        fills.index, first = 1, 2
     layers = list(fill_layers) + list(line_layers)
     for i, layer in enumerate(layers):
-        layer.index = i + 1
+        layer.index = i + first
     return layers

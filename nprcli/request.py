@@ -23,8 +23,10 @@ from nprcli.mesh.mesh import Mesh
 from nprcli.mesh.section import sectioned
 from nprcli.output.atomic import OutputSet, check_destination, write_atomic
 from nprcli.output.formats import FORMATS, format_of  # noqa: F401  (callers of render name formats by path)
+from nprcli.page import page_layout, paper_mm
 from nprcli.pipeline import Features, Pipeline
 from nprcli.stats import Stats
+from nprcli.style.plotting import pen_width_px, plot_layers
 from nprcli.style.schema import Dash, LineSet, Select, Style, style_hash
 from nprcli.style.shading import build_layers, depth_range, needed_data, point_attributes, selects
 
@@ -57,6 +59,10 @@ class RenderRequest:
     camera_path: str | None = None             # JSON camera path file (one frame per camera)
     methods: dict = field(default_factory=dict)  # Features overrides: method, visibility, ...
     sections: list | None = None               # section planes (X, Y, Z, NX, NY, NZ); replace the style's
+    plotter: bool = False                      # plotter mode on any style (style.plotter.enabled)
+    paper: str | None = None                   # a4, a3, letter, WxHmm: page.paper (size from mm and dpi)
+    landscape: bool = False                    # page.landscape
+    margin_mm: float | None = None             # page.margin_mm
     stats_path: str | None = None              # write the stats JSON here, in the same set as the outputs
 
 
@@ -80,8 +86,11 @@ def with_sections(style: Style, sections: list | None) -> Style:
 
 
 def effective_style(req: RenderRequest) -> Style:
-    """Apply CLI overrides (--lines, --hidden) to the style: CLI > style file > defaults."""
-    style = req.style
+    """Apply CLI overrides (--lines, --hidden, --plotter, the page) to the style: CLI > style
+    file > defaults."""
+    style = page_overrides(req, req.style)
+    if req.plotter:
+        style = dataclasses.replace(style, plotter=dataclasses.replace(style.plotter, enabled=True))
     sets = list(style.line_sets)
     if req.lines:
         sets = [dataclasses.replace(ls, select=dataclasses.replace(ls.select, types=list(req.lines)))
@@ -94,14 +103,35 @@ def effective_style(req: RenderRequest) -> Style:
     return with_sections(dataclasses.replace(style, line_sets=sets), req.sections)
 
 
-def make_camera(spec: CameraSpec, mesh: Mesh, width: int, height: int, margin: float) -> Camera:
+def page_overrides(req: RenderRequest, style: Style) -> Style:
+    """The style's page with the request's paper, orientation and mm margin (a paper replaces
+    the page's pixel size)."""
+    page = style.page
+    if req.paper is not None:
+        try:
+            paper_mm(req.paper)
+        except ValueError as exc:
+            raise NprError(f"page: {exc}") from None
+        page = dataclasses.replace(page, paper=req.paper, size=None)
+    if req.landscape:
+        page = dataclasses.replace(page, landscape=True)
+    if req.margin_mm is not None:
+        page = dataclasses.replace(page, margin_mm=float(req.margin_mm))
+    return style if page == style.page else dataclasses.replace(style, page=page)
+
+
+def make_camera(spec: CameraSpec, mesh: Mesh, width: int, height: int, margin) -> Camera:
+    """The camera of ``spec`` fitted to the image; ``margin``: a fraction of the image, or
+    (fraction of the width, fraction of the height)."""
     if spec.eye is not None:
         target = spec.target if spec.target is not None else 0.5 * (mesh.bounds[0] + mesh.bounds[1])
         cam = Camera(np.array(spec.eye, float), np.array(target, float), np.array(spec.up, float),
                      width, height, spec.fov, spec.ortho)
         if spec.ortho:  # fit the orthographic extent around the given view
             c = (mesh.vertices - cam.target) @ cam.rotation.T
-            half = max(np.abs(c[:, 1]).max(), np.abs(c[:, 0]).max() * height / width) / max(1e-6, 1 - 2 * margin)
+            mx, my = margin if isinstance(margin, tuple) else (margin, margin)
+            half = max(np.abs(c[:, 1]).max() / max(1e-6, 1 - 2 * my),
+                       np.abs(c[:, 0]).max() * height / width / max(1e-6, 1 - 2 * mx))
             cam.ortho_height = 2 * max(half, 1e-12 * mesh.diagonal)
         return cam
     view = spec.view if spec.view is not None else (35.0, 20.0)
@@ -193,8 +223,8 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
     style = effective_style(req)
     check_line_types(style)
     mesh = sectioned(load_model(req.model, stats, mesh), style.sections, stats)
-    width, height = req.size or style.page.size or (1024, 1024)
-    margin = req.camera.margin if req.camera.margin is not None else style.page.margin
+    layout = page_layout(style.page, req.size, req.camera.margin)
+    width, height, margin = layout.width, layout.height, layout.margin
     try:
         cameras = frame_cameras(req, mesh, int(width), int(height), margin)
     except ValueError as exc:
@@ -261,14 +291,27 @@ def draw_view(req: RenderRequest, style: Style, mesh: Mesh, camera: Camera, stat
         line_layers = build_layers(style, strokes, camera, seed, plotter, stats)
         styled = styled_strokes(style, strokes, camera)
     fills = build_fills(style, pipe, seed, plotter) if style.fills else FillOutput()
-    layers = compose(fills.layers, line_layers)
+    if plotter:   # what one pen per layer draws: passes, hatched regions, joined and ordered
+        with stats.stage("plot"):
+            fills, layers = plot_layers(style, fills, line_layers)
+    else:
+        layers = compose(fills.layers, line_layers, fills)
     stats.count("marks", sum(len(layer.marks) for layer in layers))
-    pen_px = style.plotter.pen_width / 25.4 * style.page.dpi if plotter else None
+    pen_px = pen_width_px(style) if plotter else None
     meta = {"generator": f"npr {__version__}", "model": Path(req.model).name, "style": style.name,
             "style_hash": style_hash(style), "seed": seed}
     drawing = Drawing(width, height, style.page.dpi, style.page.background, layers, strokes, styled, fills,
-                      meta, camera, pen_px, stats.as_dict())
+                      meta, camera, pen_px, stats.as_dict(), paper_size(req, style, width, height))
     return drawing, pipe
+
+
+def paper_size(req: RenderRequest, style: Style, width: int, height: int) -> tuple[float, float] | None:
+    """The paper's (width, height) mm when the style's page is a paper and the image is its
+    size in px (not an explicit --size or camera); else None."""
+    if style.page.paper is None or req.size is not None:
+        return None
+    layout = page_layout(style.page)
+    return layout.size_mm if (layout.width, layout.height) == (width, height) else None
 
 
 def styled_strokes(style: Style, strokes: list, camera: Camera) -> list[list[StyledStroke]]:

@@ -25,6 +25,7 @@ line_sets:
       types: [suggestive]
     color: "#555555"
     thickness: 1.1
+    pen: 2      # plotter mode: the lighter grey with a pen of its own
     pressure:
       shape: taper
       min: 0.1

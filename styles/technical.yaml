@@ -18,6 +18,7 @@ line_sets:
     color: "#808080"
     thickness: 0.7
     cap: butt
+    pen: 2      # plotter mode: grey hidden lines with a pen of their own
     dash:
       dash: 5
       gap: 3

@@ -6,7 +6,7 @@ import json
 
 import click
 
-from nprcli.cli.options import ReportingGroup, floats as _floats, lines as _lines, size as _size
+from nprcli.cli.options import ReportingGroup, floats as _floats, lines as _lines, paper as _paper, size as _size
 from nprcli.cli.sheet import planes as _planes, sheet
 from nprcli.errors import NprError
 
@@ -32,6 +32,14 @@ def main():
 @click.option("--ortho", is_flag=True, help="Orthographic camera.")
 @click.option("--size", callback=_size, help="Image size WxH in pixels (default 1024x1024).")
 @click.option("--margin", type=click.FloatRange(0, 0.45), default=None, help="Margin as a fraction of the image (default 0.05).")
+@click.option("--page", "paper", callback=_paper, default=None,
+              help="Paper: a4, a3, a5, letter, legal or WxHmm (e.g. 300x200mm). The drawing is fitted to it, "
+                   "the SVG has its size in mm, the PNG mm / 25.4 * dpi pixels (page.dpi, 96 by default).")
+@click.option("--landscape", is_flag=True, help="With --page: the long side across.")
+@click.option("--margin-mm", type=click.FloatRange(min=0), default=None, help="Margin on every side in mm.")
+@click.option("--plotter", is_flag=True,
+              help="Plotter mode on any style: what one pen per layer draws (style plotter.pen_width): wide "
+                   "strokes as parallel passes, fills hatched, strokes joined and ordered for little pen travel.")
 @click.option("--lines", callback=_lines, help="Comma list of line types, e.g. contour,crease (overrides the style).")
 @click.option("--hidden", is_flag=True, help="Also draw hidden lines (grey, dashed, own layer).")
 @click.option("--tolerance", type=click.FloatRange(min=0), default=None,
@@ -60,7 +68,7 @@ def main():
 @click.option("--stats", "stats_dest", default=None, help="Write stage times and counts as JSON to PATH, or - for stdout.")
 def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, size, margin,
            lines, hidden, tolerance, method, image_edges, visibility, silhouette_search, fraction,
-           frames, orbit, camera_path, sections, stats_dest):
+           frames, orbit, camera_path, sections, stats_dest, paper, landscape, margin_mm, plotter):
     """Render MODEL (OBJ, OFF, PLY, STL, GLB, GLTF) to a line drawing.
 
     Line types: contour (smooth contours interpolated inside triangles), silhouette (mesh edges
@@ -85,6 +93,11 @@ def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, 
                         stats_path=stats_dest if stats_dest != "-" else None)
     if method == "image" and not lines:
         req.lines = ["image-edge"]
+    if paper and size:
+        raise NprError("--page and --size both set the image size: give one")
+    if margin is not None and margin_mm is not None:
+        raise NprError("--margin and --margin-mm both set the margin: give one")
+    req.plotter, req.paper, req.landscape, req.margin_mm = plotter, paper, landscape, margin_mm
     req.sections = list(sections) or None
     stats = run(req)
     if stats_dest == "-":
@@ -189,6 +202,27 @@ def style_check(file):
 @style.command("schema")
 def style_schema():
     """Print the JSON Schema of style files (for editor completion)."""
+    from nprcli.style.schema import json_schema
+
+    click.echo(json.dumps(json_schema(), indent=2))
+
+
+@main.group()
+def schema():
+    """JSON Schemas of npr's files: the JSON output and style files."""
+
+
+@schema.command("json")
+def schema_json():
+    """Print the JSON Schema of the JSON output (-o drawing.json); its "version" is the format's."""
+    from nprcli.output.json_doc import json_schema
+
+    click.echo(json.dumps(json_schema(), indent=2))
+
+
+@schema.command("style")
+def schema_style():
+    """Print the JSON Schema of style files (the same as 'npr style schema')."""
     from nprcli.style.schema import json_schema
 
     click.echo(json.dumps(json_schema(), indent=2))

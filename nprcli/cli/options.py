@@ -39,6 +39,18 @@ def size(ctx, param, value):
     return (w, h)
 
 
+def paper(ctx, param, value):
+    """Callback checking a paper name or WxHmm (nprcli.page)."""
+    if value is None:
+        return None
+    from nprcli.page import paper_mm
+    try:
+        paper_mm(value)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc)) from None
+    return value
+
+
 def lines(ctx, param, value):
     """Callback parsing a comma list of line types."""
     if value is None:

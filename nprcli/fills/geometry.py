@@ -34,8 +34,10 @@ class FillOutput:
     """What the fill stages made: ``raster`` (H, W, 4) float straight-alpha RGBA in 0..1 for
     PNG (None: nothing); ``underlay`` the vector geometry of the fill layer (Regions and
     UnderlayMarks, in drawing order); ``layers`` marks that are strokes like any other (hatch
-    lines, stipple dots) and draw below the line layers."""
+    lines, stipple dots) and draw below the line layers; ``index`` the fill layer's number
+    among the SVG's layers (given by drawing.compose; 0 = not numbered yet)."""
 
     raster: np.ndarray | None = None
     underlay: list = field(default_factory=list)
     layers: list[Layer] = field(default_factory=list)
+    index: int = 0

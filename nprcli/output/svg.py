@@ -9,6 +9,9 @@ varies are filled outline paths from :mod:`nprcli.outline`.  Textured marks (a l
 
 from __future__ import annotations
 
+import base64
+import struct
+import zlib
 from html import escape  # xml.sax.saxutils would pull in urllib (15 ms of start-up)
 
 import numpy as np
@@ -63,20 +66,22 @@ def write_svg(drawing) -> str:
     """The whole document of a :class:`~nprcli.drawing.Drawing` as a string: the background,
     the fill layer's regions and marks, then every layer of marks."""
     width, height = drawing.width, drawing.height
-    mm = 25.4 / drawing.dpi
+    w_mm, h_mm = drawing.size_mm
+    page = f' style="background-color:{drawing.background}"' if drawing.background else ""
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
            f'<svg xmlns="http://www.w3.org/2000/svg" '
            f'xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape" '
-           f'width="{fmt_num(width * mm, 3)}mm" height="{fmt_num(height * mm, 3)}mm" '
-           f'viewBox="0 0 {width} {height}">']
+           f'xmlns:sodipodi="http://sodipodi.sourceforge.net/DTD/sodipodi-0.dtd" '
+           f'xmlns:xlink="http://www.w3.org/1999/xlink" '
+           f'width="{fmt_num(w_mm, 3)}mm" height="{fmt_num(h_mm, 3)}mm" '
+           f'viewBox="0 0 {width} {height}"{page}>']
     meta = " ".join(f"{k}={v}" for k, v in drawing.meta.items())
     out.append(f"<metadata>{escape(meta, quote=False)}</metadata>")
-    if drawing.background:
-        out.append(f'<rect id="background" x="0" y="0" width="{width}" height="{height}" '
-                   f'fill="{drawing.background}"/>')
+    out += background_elements(drawing.background, width, height)
     underlay = [el for el in (_underlay_element(u, drawing.pen_px) for u in drawing.fills.underlay) if el]
     if underlay:
-        out.append('<g id="fills" inkscape:groupmode="layer" inkscape:label="0 fills">')
+        n = drawing.fills.index
+        out.append(f'<g id="layer{n}" inkscape:groupmode="layer" inkscape:label="{n} fills">')
         out.extend(underlay)
         out.append("</g>")
     for layer in drawing.layers:
@@ -89,6 +94,33 @@ def write_svg(drawing) -> str:
         out.append("</g>")
     out.append("</svg>")
     return "\n".join(out) + "\n"
+
+
+def background_elements(color: str | None, width: int, height: int) -> list[str]:
+    """The page colour, kept out of every drawable path: Inkscape's page colour, and a 1x1
+    image stretched over the page for renderers that ignore both it and the root element's
+    CSS background (cairosvg). Plotter tools (vpype, the AxiDraw extension) skip images, so
+    no page border is plotted."""
+    if not color:
+        return []
+    uri = "data:image/png;base64," + base64.b64encode(solid_png(color)).decode()
+    return [f'<sodipodi:namedview id="namedview" pagecolor="{color}" inkscape:pageopacity="1" '
+            f'inkscape:document-units="mm"/>',
+            f'<image id="background" x="0" y="0" width="{width}" height="{height}" '
+            f'preserveAspectRatio="none" image-rendering="optimizeSpeed" sodipodi:insensitive="true" '
+            f'xlink:href="{uri}"/>']
+
+
+def solid_png(color: str) -> bytes:
+    """A 1x1 opaque PNG of ``color`` (deterministic bytes: the pixel is stored, not deflated)."""
+    from nprcli.style.schema import color_rgb
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    rgb = bytes(int(round(255 * c)) for c in color_rgb(color))
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 1, 1, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(b"\x00" + rgb, 0)) + chunk(b"IEND", b""))
 
 
 def _underlay_element(item, pen_px: float | None) -> str:

@@ -105,6 +105,23 @@ class Page:
     background: Optional[str] = opt("#ffffff", "color", "background colour, or null for transparent",
                                     nullable=True)
     dpi: float = opt(96.0, "float", "pixels per inch, for the SVG page size in mm", gt=0)
+    paper: Optional[str] = opt(None, "str", "paper: a3, a4, a5, letter, legal or WxHmm (e.g. 300x200mm); the "
+                               "drawing is fitted to it, the SVG has its size in mm and the image is "
+                               "mm / 25.4 * dpi px; null = size in pixels (the CLI --page)", nullable=True)
+    landscape: bool = opt(False, "bool", "with paper: the long side across (the CLI --landscape)")
+    margin_mm: Optional[float] = opt(None, "float", "margin on every side in mm, instead of margin (the CLI "
+                                     "--margin-mm)", nullable=True, min=0)
+
+    def _check(self):
+        if self.paper is not None:
+            from nprcli.page import paper_mm
+            try:
+                paper_mm(self.paper)
+            except ValueError as exc:
+                return ("paper",), str(exc)
+            if self.size is not None:
+                return ("paper",), "give either size (pixels) or paper, not both"
+        return None
 
 
 @dataclass(frozen=True)
@@ -123,8 +140,11 @@ class Features:
 class Plotter:
     """Pen-plotter output mode."""
 
-    enabled: bool = opt(False, "bool", "constant-width polylines, one layer per pen, travel ordering")
+    enabled: bool = opt(False, "bool", "what a pen draws: one layer and colour per pen, strokes wider than "
+                        "the pen as parallel passes, fill regions hatched, travel ordering (the CLI --plotter)")
     pen_width: float = opt(0.5, "float", "pen width in mm", gt=0)
+    tolerance: float = opt(0.05, "float", "strokes whose ends are closer than this (mm) are drawn without "
+                           "lifting the pen", min=0)
 
 
 @dataclass(frozen=True)

@@ -274,7 +274,7 @@ def depth_range(strokes: list[Stroke]) -> tuple[float, float]:
 def build_layers(style: Style, strokes: list[Stroke], camera: Camera, seed: int,
                  plotter: bool, stats=None) -> list[Layer]:
     """Run every line set over the strokes. In plotter mode line sets with the same pen share a
-    layer, widths are the pen width, and strokes are ordered to reduce pen-up travel."""
+    layer (style.plotting then makes it what the pen draws)."""
     drange = depth_range(strokes)
     layers: dict[object, Layer] = {}
     for li, ls in enumerate(style.line_sets):
@@ -292,42 +292,4 @@ def build_layers(style: Style, strokes: list[Stroke], camera: Camera, seed: int,
                 if stats is not None:
                     stats.count("random_streams", 1)
             layer.marks += shade_stroke(ls, s, camera, drange, rng, stats)
-    out = list(layers.values())
-    if plotter:
-        for layer in out:
-            layer.marks = order_for_plotter(layer.marks)
-    return out
-
-
-def order_for_plotter(marks: list[Mark]) -> list[Mark]:
-    """Greedy nearest-neighbour ordering (reversing strokes when that is shorter), then merging
-    marks whose ends touch, so the pen lifts as little as possible."""
-    if not marks:
-        return marks
-    starts = np.array([m.xy[0] for m in marks])
-    ends = np.array([m.xy[-1] for m in marks])
-    left = np.ones(len(marks), bool)
-    pos = np.zeros(2)
-    out: list[Mark] = []
-    for _ in range(len(marks)):
-        idx = np.flatnonzero(left)
-        ds = np.hypot(*(starts[idx] - pos).T)
-        de = np.hypot(*(ends[idx] - pos).T)
-        k_s, k_e = int(np.argmin(ds)), int(np.argmin(de))
-        if ds[k_s] <= de[k_e]:
-            k, rev = idx[k_s], False
-        else:
-            k, rev = idx[k_e], True
-        left[k] = False
-        m = marks[k]
-        if rev and not m.closed:
-            m = Mark(m.xy[::-1].copy(), m.width[::-1].copy(), m.color, m.alpha, m.closed, m.cap, m.kind, m.qi)
-        if out and not out[-1].closed and not m.closed and np.allclose(out[-1].xy[-1], m.xy[0], atol=1e-6) \
-                and out[-1].color == m.color:
-            prev = out[-1]
-            out[-1] = Mark(np.vstack([prev.xy, m.xy[1:]]), np.concatenate([prev.width, m.width[1:]]),
-                           prev.color, prev.alpha, False, prev.cap, prev.kind, prev.qi)
-        else:
-            out.append(m)
-        pos = out[-1].xy[-1]
-    return out
+    return list(layers.values())

@@ -32,8 +32,10 @@ def load(path: str | os.PathLike) -> Mesh:
 def as_style(style: StyleLike) -> Style:
     """A Style from a bundled name (``"pencil"``), a YAML path, a dict shaped like the YAML, a
     Style, or None (the default style). Raises StyleError naming the key path."""
-    if style is None or isinstance(style, Style):
-        return style or Style()
+    if style is None:
+        return load_style(None)
+    if isinstance(style, Style):
+        return style
     if isinstance(style, dict):
         return style_from_dict(style)
     return load_style(os.fspath(style))

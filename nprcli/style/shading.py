@@ -271,11 +271,28 @@ def depth_range(strokes: list[Stroke]) -> tuple[float, float]:
     return float(d.min()), float(d.max())
 
 
+def drawn_depth_range(style: Style, strokes: list[Stroke]) -> tuple[float, float]:
+    """Depth range of the strokes some line set draws: what distance modifiers span, the same
+    whether or not hidden strokes were traced for another output (a JSON)."""
+    return depth_range([s for s in strokes if any(selects(ls, s) for ls in style.line_sets)])
+
+
+def stream_ids(strokes: list[Stroke]) -> np.ndarray:
+    """(S,) the random stream of each stroke: its rank among the visible strokes, hidden ones
+    after them, so tracing hidden strokes for another output moves no visible stroke's jitter."""
+    visible = np.array([s.qi == 0 for s in strokes], bool)
+    ids = np.empty(len(strokes), np.int64)
+    ids[visible] = np.arange(int(visible.sum()))
+    ids[~visible] = int(visible.sum()) + np.arange(int((~visible).sum()))
+    return ids
+
+
 def build_layers(style: Style, strokes: list[Stroke], camera: Camera, seed: int,
                  plotter: bool, stats=None) -> list[Layer]:
     """Run every line set over the strokes. In plotter mode line sets with the same pen share a
     layer (style.plotting then makes it what the pen draws)."""
-    drange = depth_range(strokes)
+    drange = drawn_depth_range(style, strokes)
+    streams = stream_ids(strokes)
     layers: dict[object, Layer] = {}
     for li, ls in enumerate(style.line_sets):
         key = ls.pen if plotter else li
@@ -288,7 +305,7 @@ def build_layers(style: Style, strokes: list[Stroke], camera: Camera, seed: int,
                 continue
             rng = None
             if ls.jitter is not None:
-                rng = np.random.default_rng([seed, li, si])
+                rng = np.random.default_rng([seed, li, int(streams[si])])
                 if stats is not None:
                     stats.count("random_streams", 1)
             layer.marks += shade_stroke(ls, s, camera, drange, rng, stats)

@@ -256,7 +256,7 @@ def _sweep(pkey, dy, area, ends, group, npoly, band_rows, width):
     return k2 // ngroup, k2 % ngroup, best
 
 
-UNION_ROWS = 32  # sub-rows sampled where several polygons of a group share a pixel
+UNION_ROWS = 16  # sub-rows sampled where several polygons of a group share a pixel
 
 
 def _union(conflict, cell_key, crow, pkey, dy, ends, W):
@@ -288,14 +288,14 @@ def _union(conflict, cell_key, crow, pkey, dy, ends, W):
                 np.clip(np.ceil(yb * S - 0.5), 0, S).astype(np.int64))
 
     # winding on the pixel's left side, per sub-row: the pieces left of it crossing the sub-row
-    left = np.zeros((nconf, S + 1))
     owner, i = expand(lo, mid)
+    left = np.zeros(nconf * (S + 1))
     if len(i):
         s0, s1 = subrows(i, crow[conflict[owner]])
         sg = np.sign(dy[i])
-        np.add.at(left, (conflict[owner], s0), sg)
-        np.add.at(left, (conflict[owner], s1), -sg)
-    left = np.cumsum(left, axis=1)[:, :S]
+        at = conflict[owner] * (S + 1)
+        left = np.bincount(np.concatenate([at + s0, at + s1]), np.concatenate([sg, -sg]), nconf * (S + 1))
+    left = np.cumsum(left.reshape(nconf, S + 1), axis=1)[:, :S]
     # crossings inside the pixel
     owner, i = expand(mid, hi)
     s0, s1 = subrows(i, crow[conflict[owner]])
@@ -309,7 +309,7 @@ def _union(conflict, cell_key, crow, pkey, dy, ends, W):
     sg = np.sign(dy[i])
     # per (pixel, sub-row): the length where the winding is not zero, events in x order
     g = c * S + s
-    order = np.lexsort((x, g))
+    order = np.argsort(g + 0.5 * x)  # by sub-row, then x (0 <= x <= 1)
     g, x, sg = g[order], x[order], sg[order]
     w0 = left.reshape(-1)
     inside = np.where(w0 != 0, 1.0, 0.0)  # sub-rows without crossings

@@ -7,13 +7,15 @@ from dataclasses import dataclass
 import numpy as np
 
 DEFAULT_VIEW = (35.0, 20.0)  # azimuth, elevation in degrees: a three-quarter view
+MAX_COORD = 1e150  # world coordinates beyond this overflow when squared (distances, normals)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    n = float(np.linalg.norm(v))
-    if not np.isfinite(n) or n == 0:
+    big = float(np.max(np.abs(v)))   # scaled first: the norm of (1e300, 0, 0) is not inf
+    if not np.isfinite(big) or big == 0:
         raise ValueError("zero-length vector")
-    return v / n
+    v = np.asarray(v, np.float64) / big
+    return v / float(np.linalg.norm(v))
 
 
 @dataclass
@@ -33,8 +35,12 @@ class Camera:
     def __post_init__(self):
         self.eye = np.asarray(self.eye, np.float64)
         self.target = np.asarray(self.target, np.float64)
+        if not (np.abs(self.eye).max() <= MAX_COORD and np.abs(self.target).max() <= MAX_COORD):
+            raise ValueError(f"the camera position or target is beyond ±{MAX_COORD:g} (or not finite)")
+        if not self.ortho and not 0 < self.fov_deg < 180:
+            raise ValueError(f"the field of view must be between 0 and 180 degrees, got {self.fov_deg:g}")
         forward = _unit(self.target - self.eye)
-        right = np.cross(forward, np.asarray(self.up, np.float64))
+        right = np.cross(forward, _unit(np.asarray(self.up, np.float64)))   # a sine: scale-free
         if np.linalg.norm(right) < 1e-12:
             raise ValueError("the up vector is parallel to the view direction")
         right = _unit(right)
@@ -108,6 +114,7 @@ class Camera:
                 "fov": self.fov_deg, "ortho": self.ortho, "width": self.width, "height": self.height}
 
 
+@np.errstate(over="ignore", invalid="ignore")   # a camera that overflows is refused by Camera itself
 def orbit_camera(vertices: np.ndarray, width: int, height: int, view=DEFAULT_VIEW, fov_deg=30.0,
                  ortho=False, margin=0.05, up=(0.0, 1.0, 0.0), target=None, bounds=None) -> Camera:
     """A camera orbiting the bounding-box centre at (azimuth, elevation) degrees, placed so that
@@ -117,7 +124,7 @@ def orbit_camera(vertices: np.ndarray, width: int, height: int, view=DEFAULT_VIE
     lo, hi = (vertices.min(0), vertices.max(0)) if bounds is None else (bounds[0], bounds[1])
     centre = 0.5 * (lo + hi) if target is None else np.asarray(target, np.float64)
     az, el = np.radians(view[0]), np.radians(view[1])
-    up = np.asarray(up, np.float64)
+    up = _unit(np.asarray(up, np.float64))
     # orbit frame: y = up; azimuth about up, measured from +z toward +x
     z_axis = np.array([0.0, 0.0, 1.0]) if abs(up[2]) < 0.9 else np.array([0.0, -1.0, 0.0])
     z_axis = _unit(z_axis - up * (z_axis @ up))
@@ -127,7 +134,8 @@ def orbit_camera(vertices: np.ndarray, width: int, height: int, view=DEFAULT_VIE
         up = z_axis
     # fit every vertex (a bounding box's corners are not part of the model's image)
     sample = vertices if len(vertices) <= 400_000 else vertices[:: len(vertices) // 400_000 + 1]
-    probe = Camera(centre + direction, centre, up, width, height, fov_deg, ortho)
+    probe = Camera(centre + direction * (float(np.linalg.norm(hi - lo)) or 1.0), centre, up, width, height,
+                   fov_deg, ortho)   # one model size away: a unit step from a far centre may not move
     margin_x, margin_y = margin if isinstance(margin, (tuple, list)) else (margin, margin)
     fill_x, fill_y = max(1e-6, 1.0 - 2.0 * margin_x), max(1e-6, 1.0 - 2.0 * margin_y)
     aspect = width / height
@@ -150,7 +158,7 @@ def orbit_camera(vertices: np.ndarray, width: int, height: int, view=DEFAULT_VIE
         c = c0 - (centre - start) @ probe.rotation.T   # the pan moves every point alike
         # the point at camera-frame (x, y, z) sits at depth D + z when the eye is at distance D
         need = np.maximum(np.abs(c[:, 0]) / tan_h, np.abs(c[:, 1]) / tan_v) - c[:, 2]
-        dist = max(float(need.max()), float(np.max(-c[:, 2])) + 1e-3 * radius, 1e-9)
+        dist = max(float(need.max()), float(np.max(-c[:, 2])) + 1e-3 * radius, 1e-9 * radius)
         depth = dist + c[:, 2]
         u, v = c[:, 0] / depth, c[:, 1] / depth
         mid_u, mid_v = 0.5 * (u.max() + u.min()), 0.5 * (v.max() + v.min())

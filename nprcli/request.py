@@ -15,7 +15,7 @@ import numpy as np
 from nprcli import __version__
 from nprcli.camera import Camera, orbit_camera
 from nprcli.drawing import Drawing, StyledStroke, compose
-from nprcli.errors import NprError
+from nprcli.errors import NprError, excerpt, shorten
 from nprcli.fills.geometry import FillOutput
 from nprcli.lines.features import LINE_TYPES
 from nprcli.mesh.load import load_objects
@@ -169,20 +169,68 @@ def frame_cameras(req: RenderRequest, mesh: Mesh, width: int, height: int, margi
     return cams
 
 
+CAMERA_PATH_KEYS = ("eye", "target", "up", "fov")
+FOV_RANGE = (0.01, 179.0)     # degrees, as the --fov flag accepts
+MAX_PATH_CAMERAS = 100_000    # as many frames as --frames allows
+
+
 def load_camera_path(path: str, width: int, height: int, spec: CameraSpec) -> list[Camera]:
-    """A JSON list of {"eye": [x,y,z], "target": [x,y,z], "up": [x,y,z]?, "fov": deg?}."""
+    """A JSON list of {"eye": [x,y,z], "target": [x,y,z], "up": [x,y,z]?, "fov": deg?}, each
+    checked as the camera flags are; NprError naming the file and the entry."""
     try:
-        items = json.loads(Path(path).read_text())
-        cams = [Camera(np.array(it["eye"], float), np.array(it["target"], float),
-                       np.array(it.get("up", spec.up), float), width, height, float(it.get("fov", spec.fov)),
-                       spec.ortho) for it in items]
+        items = json.loads(Path(path).read_bytes())
     except FileNotFoundError:
         raise NprError(f"{path}: no such camera path file") from None
-    except (ValueError, KeyError, TypeError) as exc:
-        raise NprError(f"{path}: bad camera path ({type(exc).__name__}: {exc})") from None
-    if not cams:
+    except IsADirectoryError:
+        raise NprError(f"{path}: is a directory, not a camera path file") from None
+    except OSError as exc:
+        raise NprError(f"{path}: cannot read camera path ({exc.strerror or exc})") from None
+    except (ValueError, RecursionError) as exc:   # bad JSON or UTF-8; nesting too deep
+        raise NprError(f"{path}: bad camera path (not JSON: {shorten(exc, 80) or 'nested too deep'})") from None
+    if not isinstance(items, list):
+        raise NprError(f"{path}: bad camera path (expected a JSON list of cameras)")
+    if not items:
         raise NprError(f"{path}: the camera path has no cameras")
-    return cams
+    if len(items) > MAX_PATH_CAMERAS:
+        raise NprError(f"{path}: {len(items)} cameras, more than {MAX_PATH_CAMERAS} frames")
+    return [_path_camera(it, f"{path}: camera {i}", width, height, spec) for i, it in enumerate(items)]
+
+
+def _path_camera(item, where: str, width: int, height: int, spec: CameraSpec) -> Camera:
+    """One camera path entry as a Camera, or NprError("FILE: camera I: problem")."""
+    if not isinstance(item, dict):
+        raise NprError(f"{where}: expected an object with eye and target")
+    unknown = [k for k in item if k not in CAMERA_PATH_KEYS]
+    if unknown:
+        raise NprError(f"{where}: unknown key {excerpt(unknown[0])} (known: {', '.join(CAMERA_PATH_KEYS)})")
+    for key in ("eye", "target"):
+        if key not in item:
+            raise NprError(f"{where}: no '{key}'")
+    eye, target = _point(item["eye"], where, "eye"), _point(item["target"], where, "target")
+    up = _point(item.get("up", spec.up), where, "up")
+    fov = item.get("fov", spec.fov)
+    if isinstance(fov, bool) or not isinstance(fov, (int, float)) or \
+            not FOV_RANGE[0] <= fov <= FOV_RANGE[1]:
+        raise NprError(f"{where}: fov must be a number of degrees in [{FOV_RANGE[0]:g}, {FOV_RANGE[1]:g}], "
+                       f"got {excerpt(json.dumps(fov))[1:-1]}")
+    view = target - eye
+    if not np.linalg.norm(view) > 0:
+        raise NprError(f"{where}: eye and target are the same point")
+    if not np.linalg.norm(up) > 0:
+        raise NprError(f"{where}: up is the zero vector")
+    if np.linalg.norm(np.cross(view / np.linalg.norm(view), up / np.linalg.norm(up))) < 1e-9:
+        raise NprError(f"{where}: up is parallel to the view direction (eye to target)")
+    return Camera(eye, target, up, width, height, float(fov), spec.ortho)
+
+
+def _point(value, where: str, key: str) -> np.ndarray:
+    """[x, y, z] of finite numbers as a (3,) array."""
+    ok = isinstance(value, (list, tuple)) and len(value) == 3 and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+    out = np.array(value, np.float64) if ok else None
+    if out is None or not np.isfinite(out).all():
+        raise NprError(f"{where}: {key} must be [x, y, z] of finite numbers, got {excerpt(json.dumps(value))[1:-1]}")
+    return out
 
 
 def is_sequence(req: RenderRequest) -> bool:
@@ -277,6 +325,7 @@ def draw_view(req: RenderRequest, style: Style, mesh: Mesh, camera: Camera, stat
     ``all_strokes``: trace hidden strokes' QI in full even when no line set draws them (a
     JSON output lists every stroke)."""
     check_line_types(style)
+    check_view_memory(req, style, width, height)
     types = tuple(sorted({t for ls in style.line_sets for t in ls.select.types}, key=LINE_TYPES.index))
     need = needed_data(style)
     hidden = "hidden" in need or all_strokes
@@ -303,6 +352,23 @@ def draw_view(req: RenderRequest, style: Style, mesh: Mesh, camera: Camera, stat
     drawing = Drawing(width, height, style.page.dpi, style.page.background, layers, strokes, styled, fills,
                       meta, camera, pen_px, stats.as_dict(), paper_size(req, style, width, height))
     return drawing, pipe
+
+
+def check_view_memory(req: RenderRequest, style: Style, width: int, height: int) -> None:
+    """Refuse an image size whose per-pixel work (the PNG, the G-buffer of fills, image-space
+    edges or z-buffer visibility) would not fit in memory, naming the first PNG output (else
+    the first output, else the model)."""
+    from nprcli.memory import check_memory, png_band_rows, view_bytes
+    pngs = [path for path, fmt in req.outputs if fmt == "png"]
+    gbuffer = bool(style.fills) or req.methods.get("method") == "image" or \
+        req.methods.get("visibility") == "zbuffer"
+    if not pngs and not gbuffer:
+        return
+    what = (pngs or [path for path, _ in req.outputs] or [req.model])[0]
+    parts = (["PNG"] if pngs else []) + (["G-buffer"] if gbuffer else [])
+    check_memory(what, f"a {width}x{height} {' with its '.join(parts)}",
+                 view_bytes(width, height, bool(pngs), gbuffer, tuple(style.fills),
+                            band_rows=png_band_rows() if pngs else None))
 
 
 def paper_size(req: RenderRequest, style: Style, width: int, height: int) -> tuple[float, float] | None:

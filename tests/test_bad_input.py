@@ -24,10 +24,6 @@ BAD_MESHES = {
     "index_out_of_range_obj": ("index.obj", (TRI + "f 1 2 9\n").encode()),
     "truncated_off": ("trunc.off", b"OFF\n4 2 0\n0 0 0\n1 0 0\n"),
     "no_header_off": ("nohead.off", b"4 2 0\n0 0 0\n1 0 0\n"),
-    "ply_triangle_strips": ("strips.ply", (
-        "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
-        "property float z\nelement tristrips 1\nproperty list int int vertex_indices\nend_header\n"
-        "0 0 0\n1 0 0\n0 1 0\n1 1 0\n4 0 1 2 3\n").encode()),
     "ply_point_cloud": ("points.ply", (
         "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
         "property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n").encode()),

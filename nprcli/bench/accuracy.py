@@ -209,32 +209,82 @@ def run_all(quick: bool, knobs=None) -> list[Row]:
     return rows
 
 
+COLUMNS = ("knob", "setting", "error", "error_unit", "seconds", "scene", "length_ratio", "rays")
+
+
 def read_csv(path) -> list[Row]:
-    """Rows back from accuracy.csv (to re-plot without re-measuring)."""
-    with open(path, newline="") as fh:
-        return [Row(r["knob"], r["setting"], float(r["error"]), r["error_unit"], float(r["seconds"]),
-                    r["scene"], float(r["length_ratio"]), int(r["rays"])) for r in csv.DictReader(fh)]
+    """Rows back from accuracy.csv (to re-plot without re-measuring); NprError naming the file
+    (and line) unless it is such a file with at least one row."""
+    from nprcli.errors import NprError, shorten
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            missing = [c for c in COLUMNS if c not in (reader.fieldnames or ())]
+            if missing:
+                raise NprError(f"{path}: not an accuracy CSV (no column {', '.join(missing)})")
+            rows = [_row(r, f"{path}:{reader.line_num}") for r in reader]
+    except UnicodeDecodeError:
+        raise NprError(f"{path}: not an accuracy CSV (not UTF-8 text)") from None
+    except csv.Error as exc:
+        raise NprError(f"{path}: not an accuracy CSV ({shorten(exc)})") from None
+    except OSError as exc:
+        raise NprError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    if not rows:
+        raise NprError(f"{path}: no rows to plot")
+    return rows
 
 
-def write_csv(rows: list[Row], path) -> None:
+def _row(r: dict, where: str) -> Row:
+    """One CSV record as a Row: errors and seconds finite and >= 0, rays a count."""
+    from nprcli.errors import NprError, excerpt
+
+    def number(col, allow_nan=False):
+        text = r.get(col)
+        try:
+            value = float(text)
+        except (TypeError, ValueError):
+            raise NprError(f"{where}: {col}: not a number: {excerpt(text or '')}") from None
+        if not 0 <= value <= 1e100 and not (allow_nan and np.isnan(value)):   # the plot's decades stay finite
+            raise NprError(f"{where}: {col}: must be a number from 0 to 1e100, got {excerpt(text)}")
+        return value
+
+    if None in r or any(r.get(c) is None for c in COLUMNS):
+        raise NprError(f"{where}: expected {len(COLUMNS)} fields")
+    rays = r["rays"]
+    if not (rays.isascii() and rays.isdigit()):
+        raise NprError(f"{where}: rays: not a count: {excerpt(rays)}")
+    return Row(r["knob"], r["setting"], number("error"), r["error_unit"], number("seconds"), r["scene"],
+               number("length_ratio", allow_nan=True), int(rays))
+
+
+def csv_bytes(rows: list[Row]) -> bytes:
+    """accuracy.csv's content."""
     import io
-
-    from nprcli.output.atomic import write_atomic
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["knob", "setting", "error", "error_unit", "seconds", "scene", "length_ratio", "rays"])
+    w.writerow(COLUMNS)
     for r in rows:
         w.writerow([r.knob, r.setting, f"{r.error:.6g}", r.error_unit, f"{r.seconds:.6f}", r.scene,
                     f"{r.length_ratio:.6g}", r.rays])
-    write_atomic(path, buf.getvalue().encode())
+    return buf.getvalue().encode()
+
+
+def write_csv(rows: list[Row], path) -> None:
+    from nprcli.output.atomic import write_atomic
+    write_atomic(path, csv_bytes(rows))
 
 
 def write_plot(rows: list[Row], path) -> None:
     """accuracy.png: error against time, one panel per knob (contours split by scene)."""
+    from nprcli.output.atomic import write_atomic
+    write_atomic(path, plot_png(rows))
+
+
+def plot_png(rows: list[Row]) -> bytes:
+    """accuracy.png's content: error against time, one panel per knob (contours by scene)."""
     import io
 
     from nprcli.bench.plot import grid_plot
-    from nprcli.output.atomic import write_atomic
 
     def series_of(sel, label_of):
         out: dict = {}
@@ -268,4 +318,4 @@ def write_plot(rows: list[Row], path) -> None:
     img = grid_plot(panels)
     buf = io.BytesIO()
     img.save(buf, format="PNG")
-    write_atomic(path, buf.getvalue())
+    return buf.getvalue()

@@ -244,7 +244,8 @@ def bench_accuracy(quick, out_dir, knobs, from_csv):
     accuracy.png (error against time per knob) and print the table."""
     from pathlib import Path
 
-    from nprcli.bench.accuracy import KNOBS, read_csv, run_all, write_csv, write_plot
+    from nprcli.bench.accuracy import KNOBS, csv_bytes, plot_png, read_csv, run_all
+    from nprcli.output.atomic import write_atomic
 
     for k in knobs:
         if k not in KNOBS:
@@ -253,8 +254,9 @@ def bench_accuracy(quick, out_dir, knobs, from_csv):
     if not out.is_dir():
         raise NprError(f"{out_dir}: no such folder")
     rows = read_csv(from_csv) if from_csv else run_all(quick, knobs or None)
-    write_csv(rows, out / "accuracy.csv")
-    write_plot(rows, out / "accuracy.png")
+    table, plot = csv_bytes(rows), plot_png(rows)   # both made before either file is replaced
+    write_atomic(out / "accuracy.csv", table)
+    write_atomic(out / "accuracy.png", plot)
     click.echo(f"{'knob':15s} {'setting':34s} {'error':>10s} {'unit':28s} {'seconds':>9s} {'len ratio':>9s}")
     for r in rows:
         click.echo(f"{r.knob:15s} {r.setting:34s} {r.error:10.4g} {r.error_unit:28s} {r.seconds:9.4f} "

@@ -5,13 +5,14 @@ strokes of type ``image-edge``."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 from pathlib import Path
 
 import click
 
 from nprcli.cli.options import ReportingCommand, format_of
-from nprcli.errors import NprError
+from nprcli.errors import NprError, shorten
 
 FORMATS = ("png", "svg", "json")
 
@@ -24,13 +25,16 @@ def load_image(path: str):
     import numpy as np
     from PIL import Image, UnidentifiedImageError
 
+    from nprcli.memory import check_memory, edge_bytes
+
     p = Path(path)
     if not p.exists():
         raise NprError(f"{path}: no such file")
     if p.is_dir():
         raise NprError(f"{path}: is a directory, not an image")
     try:
-        with Image.open(p) as im:
+        with _open_unchecked(Image, p) as im:
+            check_memory(path, f"a {im.size[0]}x{im.size[1]} image", edge_bytes(*im.size))
             im.load()
             if im.mode in ("P", "PA", "1", "CMYK", "YCbCr", "LAB", "HSV", "LA"):
                 im = im.convert("RGBA" if "A" in im.mode or "transparency" in im.info else "RGB")
@@ -43,8 +47,24 @@ def load_image(path: str):
             return np.asarray(im)
     except UnidentifiedImageError:
         raise NprError(f"{path}: not an image file Pillow can read") from None
-    except (OSError, ValueError) as exc:
-        raise NprError(f"{path}: cannot read image ({exc})") from None
+    except (NprError, MemoryError):
+        raise
+    except Exception as exc:  # Pillow's decoders raise anything on a corrupt file (SyntaxError, EOFError...)
+        raise NprError(f"{path}: cannot read image ({shorten(exc) or type(exc).__name__})") from None
+
+
+@contextlib.contextmanager
+def _open_unchecked(Image, path):
+    """``Image.open`` without Pillow's decompression-bomb check (an error naming no limit of
+    ours, or a warning line): the caller checks the size against memory before decoding."""
+    limit = Image.MAX_IMAGE_PIXELS
+    Image.MAX_IMAGE_PIXELS = None
+    try:
+        im = Image.open(path)
+    finally:
+        Image.MAX_IMAGE_PIXELS = limit
+    with im:
+        yield im
 
 
 def edges_svg(lines, width: int, height: int, stroke_width: float = 1.0) -> str:

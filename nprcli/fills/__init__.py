@@ -57,6 +57,11 @@ def n_dot_l(gb, camera, light) -> np.ndarray:
     return np.where(gb.mask, gb.normal @ light_world(camera, light), 0.0)
 
 
+def image_gradient(f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(d/dy, d/dx) of an (H, W) image per pixel; 0 along a side one pixel long."""
+    return tuple(np.gradient(f, axis=k) if f.shape[k] > 1 else np.zeros_like(f) for k in (0, 1))
+
+
 def brightness(fill: Fill, gb, camera) -> np.ndarray:
     """(H, W) grey level of a white matte surface in 0..1: a + (1 - a) max(L·n, 0)."""
     a = fill.ambient_tone

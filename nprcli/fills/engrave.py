@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nprcli.fills import brightness, pixel_mask, rgb
+from nprcli.fills import brightness, image_gradient, pixel_mask, rgb
 from nprcli.fills.geometry import FillOutput, UnderlayMark
 from nprcli.fills.trace import chain, iso_segments
 from nprcli.style.shading import Mark, simplify
@@ -69,7 +69,7 @@ def ink(fill, ctx) -> np.ndarray:
     for f, a in fams:
         b = leister_b(f, a)
         d = 2.0 * np.minimum(b, 1.0 - b)
-        gy, gx = np.gradient(f / a)
+        gy, gx = image_gradient(f / a)
         g = np.clip(2.0 * np.hypot(gx, gy), 1e-4, 0.5)            # d per px
         t = np.minimum(tau, fill.thickness * MAX_WIDTH * g)        # width cap on screen
         inks.append(np.where(mask & (t > 0), np.clip((t - d) / g + 0.5, 0.0, 1.0), 0.0))
@@ -99,7 +99,7 @@ def section_lines(fill, ctx) -> list[Mark]:
         u = f / a
         uc = np.stack([u[:-1, :-1], u[:-1, 1:], u[1:, 1:], u[1:, :-1]])
         ok = cell_ok & (np.ptp(uc, axis=0) < 0.45) & (np.ptp(dc, axis=0) < tol + 4 * np.ptp(uc, axis=0) * a)
-        gy, gx = np.gradient(u)
+        gy, gx = image_gradient(u)
         g = np.hypot(gx, gy)                               # planes per px
         spacing_px = 1.0 / np.maximum(g, 1e-9)
         width = np.where(mask, np.minimum(tau * spacing_px, fill.thickness * MAX_WIDTH), 0.0)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nprcli.fills import coverage, n_dot_l, rgb
+from nprcli.fills import coverage, image_gradient, n_dot_l, rgb
 from nprcli.fills.geometry import FillOutput, Region
 from nprcli.fills.trace import region_loops
 from nprcli.style.shading import simplify
@@ -63,7 +63,7 @@ def shade(fill, ndl: np.ndarray) -> np.ndarray:
     if fill.lookup == "linear":
         return np.stack([np.interp(f, pos, col[:, k]) for k in range(3)], axis=-1)
     thr, cols = bands(fill)
-    gy, gx = np.gradient(f)
+    gy, gx = image_gradient(f)
     g = np.clip(np.hypot(gx, gy), 1e-6, 0.25)   # L·n change per pixel (capped at discontinuities)
     out = np.broadcast_to(cols[0], f.shape + (3,)).copy()
     for k, t in enumerate(thr):

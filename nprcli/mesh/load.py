@@ -9,12 +9,15 @@ are flattened with their node transforms and each geometry stays a separate obje
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from nprcli.camera import MAX_COORD
 from nprcli.errors import NprError
+from nprcli.mesh.ply_strips import has_strips, read_ply_strips
 
 FAST_FORMATS = {".obj", ".off"}
 TRIMESH_FORMATS = {".ply", ".stl", ".glb", ".gltf"}
@@ -50,8 +53,14 @@ def load_objects(path: str | os.PathLike) -> list[RawObject]:
             objects = _read_obj(p)
         elif ext == ".off":
             objects = _read_off(p)
+        elif ext == ".ply" and has_strips(p):
+            objects = [RawObject(p.stem, *read_ply_strips(p))]
         else:
-            objects = _read_trimesh(p)
+            if ext == ".stl":
+                _check_stl(p, name)
+            with warnings.catch_warnings(), np.errstate(all="ignore"):   # NaN or overflow: checked below
+                warnings.simplefilter("ignore")
+                objects = _read_trimesh(p)
     except NprError:
         raise
     except UnicodeDecodeError:
@@ -63,6 +72,30 @@ def load_objects(path: str | os.PathLike) -> list[RawObject]:
     return _validate(name, objects)
 
 
+def _check_stl(p: Path, name: str) -> None:
+    """A binary STL shorter than its header's triangle count says (84 + 50 bytes per
+    triangle), or an ASCII STL without its closing ``endsolid``, is truncated."""
+    size = p.stat().st_size
+    with p.open("rb") as fh:
+        head = fh.read(4096)
+        fh.seek(max(size - 1024, 0))
+        tail = fh.read()
+    count = int.from_bytes(head[80:84], "little") if size >= 84 else None
+    if count is not None and size == 84 + 50 * count:
+        return   # binary, whatever its header text says ("solid ..." included)
+    if head.lstrip()[:5].lower() == b"solid" and b"\0" not in head:
+        if b"endsolid" not in tail.lower():
+            raise NprError(f"{name}: truncated STL (an ASCII STL without 'endsolid')")
+        return
+    if size == 0:
+        raise NprError(f"{name}: empty file")
+    if count is None:
+        raise NprError(f"{name}: truncated STL ({size} bytes, less than a binary STL's 84-byte header)")
+    if size < 84 + 50 * count:
+        raise NprError(f"{name}: truncated STL (the header says {count} triangles, {84 + 50 * count} bytes; "
+                       f"the file has {size})")
+
+
 def _short(exc: Exception) -> str:
     text = str(exc).strip().splitlines()
     text = text[0] if text else type(exc).__name__
@@ -72,10 +105,12 @@ def _short(exc: Exception) -> str:
 def _validate(name: str, objects: list[RawObject]) -> list[RawObject]:
     objects = [o for o in objects if len(o.faces)]
     if not objects:
-        raise NprError(f"{name}: the file has no faces (a point cloud, a PLY of triangle strips, or empty)")
+        raise NprError(f"{name}: the file has no faces (a point cloud, or empty)")
     for o in objects:
         if not np.all(np.isfinite(o.vertices)):
             raise NprError(f"{name}: object '{o.name}' has NaN or infinite vertex coordinates")
+        if np.abs(o.vertices).max() > MAX_COORD:
+            raise NprError(f"{name}: object '{o.name}' has vertex coordinates beyond ±{MAX_COORD:g}")
         if o.faces.min() < 0 or o.faces.max() >= len(o.vertices):
             raise NprError(f"{name}: object '{o.name}' has face indices outside its {len(o.vertices)} vertices")
     return objects
@@ -171,9 +206,19 @@ def _read_off(p: Path) -> list[RawObject]:
     return [RawObject(p.stem, vertices, _fan(polys))]
 
 
+def _quiet(logger: str) -> None:
+    """Keep a library's log records (trimesh logs tracebacks of the readers it tries) off
+    stderr, where the one error line goes, unless the application configures logging."""
+    import logging
+    log = logging.getLogger(logger)
+    if not log.handlers:
+        log.addHandler(logging.NullHandler())
+
+
 def _read_trimesh(p: Path) -> list[RawObject]:
     import trimesh  # deferred: ~0.5 s of imports
 
+    _quiet("trimesh")
     loaded = trimesh.load(str(p), force="scene", process=False)
     result = []
     for node in sorted(loaded.graph.nodes_geometry):

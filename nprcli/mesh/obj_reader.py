@@ -8,6 +8,7 @@ seconds and a gigabyte. Here lines are classified by their first two bytes, the 
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,7 @@ import numpy as np
 from nprcli.errors import NprError
 
 SPACE, TAB, CR, LF, SLASH = 32, 9, 13, 10, 47
+_CONTINUATION = re.compile(rb"\\[ \t]*(\r?\n|\Z)")
 RUNS_MAX = 20_000  # blocks of consecutive selected lines cut out one by one, up to this many
 
 
@@ -108,12 +110,20 @@ def _is_number(token: bytes, dtype) -> bool:
         return False
 
 
+def _join_continuations(raw: bytes) -> bytes:
+    """Lines ending in a backslash continue on the next: the backslash and the line break
+    become spaces (the same length, so byte offsets keep their meaning)."""
+    if raw.find(b"\\") < 0:
+        return raw
+    return _CONTINUATION.sub(lambda m: b" " * len(m.group()), raw)
+
+
 def read_obj(p: Path, labels: dict | None = None):
     """The objects of an OBJ file (``o`` statements split them), as
     (name, vertices (V, 3), faces as flat indices (T,) and vertices per polygon (P,)).
     ``labels``, when given, is filled with the ``usemtl`` and ``g`` statements:
     {"material": [(polygons before it, name)], "group": [...]}."""
-    raw = p.read_bytes()
+    raw = _join_continuations(p.read_bytes())
     lines = _Lines(raw)
     if (lines.b >= 128).any():
         raw.decode("utf-8")  # not text: UnicodeDecodeError, reported by the caller
@@ -127,6 +137,11 @@ def read_obj(p: Path, labels: dict | None = None):
         first = np.cumsum(vcount) - vcount
         vertices = np.stack([v[first], v[first + 1], v[first + 2]], axis=1) if len(vcount) else np.zeros((0, 3))
     idx, fcount = lines.numbers(is_f, int, drop_after_slash=True)
+    if len(idx) and not idx.all():
+        polygon = int(np.searchsorted(np.cumsum(fcount), np.argmin(idx != 0), side="right"))
+        line = int(np.flatnonzero(is_f)[polygon]) + 1
+        raise NprError(f"{p}: line {line}: a face uses vertex index 0, but OBJ indices start at 1 "
+                       "(was the file written counting from 0?)")
     o_lines = np.flatnonzero(is_o)
     faces_before = np.cumsum(is_f, dtype=np.int64) - is_f
     breaks = [(int(faces_before[k]), lines.text_of(int(k))[2:].strip()) for k in o_lines]

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any, Optional
 
-from nprcli.errors import StyleError
+from nprcli.errors import StyleError, excerpt
 from nprcli.lines.types import LINE_TYPES
 from nprcli.style.yaml_marks import format_path, load_marked
 
@@ -39,6 +39,7 @@ def _bundled_dir() -> Path:
 
 
 BUNDLED_DIR = _bundled_dir()
+MAX_STYLE_BYTES = 4 * 2**20   # a style is a few KB; bigger files are something else
 
 COLOR_NAMES = {"black": "#000000", "white": "#ffffff", "grey": "#808080", "gray": "#808080",
                "red": "#ff0000", "green": "#00ff00", "blue": "#0000ff"}
@@ -459,16 +460,19 @@ def _describe(v) -> str:
     if isinstance(v, bool):
         return f"boolean {str(v).lower()}"
     if isinstance(v, int):
-        return f"integer {v}"
+        return f"integer {_num(v)}"
     if isinstance(v, float):
         return f"number {v:g}"
     if isinstance(v, str):
-        return f"string {v!r}"
+        return f"string {excerpt(v)}"
     return {list: "a list", dict: "a mapping"}.get(type(v), type(v).__name__)
 
 
 def _num(v) -> str:
-    return str(v) if isinstance(v, int) else f"{v:g}"
+    if not isinstance(v, int):
+        return f"{v:g}"
+    text = str(v)
+    return text if len(text) <= 20 else f"{text[:12]}... ({len(text)} digits)"
 
 
 def _did_you_mean(word, options) -> str:
@@ -521,12 +525,12 @@ def _convert(value, spec: Spec, path):
         if spec.max is not None and value > spec.max:
             raise _Invalid(path, f"must be <= {_num(spec.max)}, got {_num(value)}")
     elif kind == "enum" and value not in spec.choices:
-        raise _Invalid(path, f"unknown value {value!r}, expected one of {', '.join(spec.choices)}"
+        raise _Invalid(path, f"unknown value {excerpt(value)}, expected one of {', '.join(spec.choices)}"
                              + _did_you_mean(value, spec.choices))
     elif kind == "color":
         hexed = normalize_color(value)
         if hexed is None:
-            raise _Invalid(path, f"bad colour {value!r}, expected '#rgb', '#rrggbb' or one of "
+            raise _Invalid(path, f"bad colour {excerpt(value)}, expected '#rgb', '#rrggbb' or one of "
                                  f"{', '.join(COLOR_NAMES)}" + _did_you_mean(value, COLOR_NAMES))
         value = hexed
     return value
@@ -626,9 +630,17 @@ def load_style(name_or_path: Optional[str]) -> Style:
         return Style()
     path = resolve_style_path(name_or_path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise StyleError(f"{path}: cannot read style file: {e}") from None
+        with path.open("rb") as fh:
+            raw = fh.read(MAX_STYLE_BYTES + 1)
+    except OSError as e:
+        raise StyleError(f"{path}: cannot read style file: {e.strerror or e}") from None
+    if len(raw) > MAX_STYLE_BYTES:
+        raise StyleError(f"{path}: not a style file (larger than {MAX_STYLE_BYTES // 2**20} MB)")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise StyleError(f"{path}: not a style file (not UTF-8 text: byte 0x{raw[e.start]:02x} at "
+                         f"offset {e.start})") from None
     return parse_style(text, str(path))
 
 

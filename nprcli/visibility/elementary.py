@@ -313,7 +313,7 @@ def hide_coincident(proj: Projected, el: Elementary, qi: np.ndarray, ortho: bool
     s = np.einsum("ij,ij->i", m - qa, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
     inside = (s > 1e-9) & (s < 1 - 1e-9)
     _, _, depth_q = point_on_piece(proj, q, np.clip(s, 0, 1), ortho)
-    scale = 1e-9 * np.maximum(np.abs(depth_p), 1.0)
+    scale = 1e-9 * np.maximum(np.abs(depth_p), np.abs(depth_q))   # relative: models of any size
     behind = (depth_q < depth_p - scale) | ((np.abs(depth_q - depth_p) <= scale) & (q < p))
     hidden = np.zeros(len(el.chain), bool)
     hidden[e[inside & behind]] = True

@@ -89,8 +89,8 @@ def zbuffer_qi(pipe, tol: float = ZBUFFER_TOL, window: int = ZBUFFER_WINDOW, sam
     row = np.floor(xy[:, 1] * ss).astype(np.int64)
     r = 0 if sample == "pixel" else int(window) * ss
     depth = np.pad(gb.depth, r, constant_values=np.inf)   # outside the image: nothing in front
-    col = np.clip(col, -r, w - 1 + r) + r
-    row = np.clip(row, -r, h - 1 + r) + r
+    col = np.clip(col, 0, w - 1) + r   # the window of a point off the image reaches the padding
+    row = np.clip(row, 0, h - 1) + r
     best = np.full(len(z), -np.inf if sample != "min" else np.inf)
     for di in range(-r, r + 1):
         for dj in range(-r, r + 1):

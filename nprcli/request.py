@@ -28,7 +28,7 @@ from nprcli.pipeline import Features, Pipeline
 from nprcli.stats import Stats
 from nprcli.style.plotting import pen_width_px, plot_layers
 from nprcli.style.schema import Dash, LineSet, Select, Style, style_hash
-from nprcli.style.shading import build_layers, depth_range, needed_data, point_attributes, selects
+from nprcli.style.shading import build_layers, drawn_depth_range, needed_data, point_attributes, selects
 
 
 @dataclass
@@ -383,7 +383,7 @@ def paper_size(req: RenderRequest, style: Style, width: int, height: int) -> tup
 def styled_strokes(style: Style, strokes: list, camera: Camera) -> list[list[StyledStroke]]:
     """Per stroke, every line set that selects it with its per-point width and colour (the
     stroke's first colour: a line set colours a stroke by one rule along it)."""
-    drange = depth_range(strokes)
+    drange = drawn_depth_range(style, strokes)
     out = []
     for s in strokes:
         row = []

@@ -3,14 +3,23 @@
 import dataclasses
 import json
 import re
-from pathlib import Path
 
 import pytest
 
-from nprcli.style import schema as st
 from nprcli.errors import NprError, StyleError
-from nprcli.style.schema import (BUNDLED_DIR, LineSet, Style, bundled_names, json_schema, load_style,
-                          parse_style, resolve_style_path, style_hash, style_to_dict)
+from nprcli.style import schema as st
+from nprcli.style.schema import (
+    BUNDLED_DIR,
+    LineSet,
+    Style,
+    bundled_names,
+    json_schema,
+    load_style,
+    parse_style,
+    resolve_style_path,
+    style_hash,
+    style_to_dict,
+)
 from nprcli.style.yaml_marks import format_path, load_marked
 
 EXPECTED_BUNDLED = {"default", "pencil", "ink", "technical", "sketchy", "plotter", "fade"}
@@ -72,8 +81,13 @@ def test_empty_mapping_gives_defaults():
     assert (ls.thickness, ls.cap, ls.pressure, s.page.margin, s.seed) == (1.5, "round", None, 0.05, None)
 
 
-def test_load_none_is_default():
-    assert load_style(None) == Style()
+def test_load_none_is_the_bundled_default():
+    """No style and --style default are one style (one drawing, one hash); the bundled default
+    differs from Style() only in names."""
+    st = load_style(None)
+    assert st == load_style("default")
+    assert [ls.name for ls in st.line_sets] == ["visible"]
+    assert st.line_sets[0].thickness == Style().line_sets[0].thickness
 
 
 def test_int_accepted_as_float_and_nested_defaults():

@@ -625,9 +625,12 @@ def resolve_style_path(name_or_path: str) -> Path:
 
 
 def load_style(name_or_path: Optional[str]) -> Style:
-    """Load a bundled style by name or a style file by path; None -> ``Style()``."""
+    """Load a bundled style by name or a style file by path; None -> the bundled ``default``
+    (so running without a style and with ``--style default`` give the same drawing)."""
     if name_or_path is None:
-        return Style()
+        if "default" not in bundled_names():
+            return Style()
+        name_or_path = "default"
     path = resolve_style_path(name_or_path)
     try:
         with path.open("rb") as fh:

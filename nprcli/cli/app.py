@@ -21,17 +21,21 @@ def main():
 @click.argument("model")
 @click.option("-o", "--output", "outputs", multiple=True, required=True,
               help="Output file (.svg, .png, .json); repeat to write several from one render.")
-@click.option("--format", "fmt", type=click.Choice(["svg", "png", "json"]), help="Output format (default: from the extension).")
+@click.option("--format", "fmt", type=click.Choice(["svg", "png", "json"]),
+              help="Output format (default: from the extension).")
 @click.option("--style", default=None, help="Bundled style name or a style YAML file (see 'npr style list').")
 @click.option("--seed", type=click.IntRange(min=0), default=None, help="Random seed for jitter (default 0).")
-@click.option("--view", callback=_floats(2), help="AZ,EL in degrees: orbit about the model centre, distance chosen to fit.")
+@click.option("--view", callback=_floats(2),
+              help="AZ,EL in degrees: orbit about the model centre, distance chosen to fit.")
 @click.option("--eye", callback=_floats(3), help="Camera position X,Y,Z.")
 @click.option("--target", callback=_floats(3), help="Point looked at X,Y,Z (default: model centre).")
 @click.option("--up", callback=_floats(3), default="0,1,0", show_default=True, help="Up vector X,Y,Z.")
-@click.option("--fov", type=click.FloatRange(0.01, 179, min_open=False), default=30.0, show_default=True, help="Vertical field of view, degrees.")
+@click.option("--fov", type=click.FloatRange(0.01, 179, min_open=False), default=30.0, show_default=True,
+              help="Vertical field of view, degrees.")
 @click.option("--ortho", is_flag=True, help="Orthographic camera.")
 @click.option("--size", callback=_size, help="Image size WxH in pixels (default 1024x1024).")
-@click.option("--margin", type=click.FloatRange(0, 0.45), default=None, help="Margin as a fraction of the image (default 0.05).")
+@click.option("--margin", type=click.FloatRange(0, 0.45), default=None,
+              help="Margin as a fraction of the image (default 0.05).")
 @click.option("--page", "paper", callback=_paper, default=None,
               help="Paper: a4, a3, a5, letter, legal or WxHmm (e.g. 300x200mm). The drawing is fitted to it, "
                    "the SVG has its size in mm, the PNG mm / 25.4 * dpi pixels (page.dpi, 96 by default).")
@@ -65,7 +69,8 @@ def main():
               help="Section plane (repeatable): what lies on the side the normal points to is removed and "
                    "the cut closed by a face; its outline is the line type 'section' (replaces the style's "
                    "sections).")
-@click.option("--stats", "stats_dest", default=None, help="Write stage times and counts as JSON to PATH, or - for stdout.")
+@click.option("--stats", "stats_dest", default=None,
+              help="Write stage times and counts as JSON to PATH, or - for stdout.")
 def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, size, margin,
            lines, hidden, tolerance, method, image_edges, visibility, silhouette_search, fraction,
            frames, orbit, camera_path, sections, stats_dest, paper, landscape, margin_mm, plotter):
@@ -109,8 +114,8 @@ def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, 
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
 def info(model, as_json):
     """Print what was loaded from MODEL: objects, faces, topology, cleaning."""
-    from nprcli.mesh.mesh import Mesh
     from nprcli.mesh.load import load_objects
+    from nprcli.mesh.mesh import Mesh
 
     objects = load_objects(model)
     mesh = Mesh.from_objects(objects)

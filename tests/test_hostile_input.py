@@ -52,18 +52,22 @@ def _untouched(*paths):
 
 def _limited(args, tmp_path) -> tuple[subprocess.CompletedProcess, int]:
     """``npr ARGS`` in a child process under a 3 GB address-space limit: (the process, its
-    peak resident memory in bytes, which the child reports as it exits)."""
+    peak resident memory in bytes, which the child reports as it exits). The peak is the
+    child's own (VmHWM): ru_maxrss would carry the forking test process's size over exec."""
     peak_file = tmp_path / "peak.txt"
-    code = ("import atexit, resource, sys\n"
+    code = ("import atexit, re, resource, sys\n"
             f"resource.setrlimit(resource.RLIMIT_AS, ({LIMIT_AS}, {LIMIT_AS}))\n"
             "peak = sys.argv.pop(1)\n"
-            "atexit.register(lambda: open(peak, 'w').write(str(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)))\n"
+            "def _hwm():\n"
+            "    kb = re.search(r'VmHWM:\\s+(\\d+)', open('/proc/self/status').read()).group(1)\n"
+            "    open(peak, 'w').write(kb)\n"
+            "atexit.register(_hwm)\n"
             "sys.argv[0] = 'npr'\n"
             "from nprcli.cli import main\n"
             "main()\n")
     proc = subprocess.run([sys.executable, "-c", code, str(peak_file), *map(str, args)], capture_output=True,
                           text=True, timeout=300)
-    return proc, int(peak_file.read_text()) * 1024   # ru_maxrss is in KB on Linux
+    return proc, int(peak_file.read_text()) * 1024   # VmHWM is in kB
 
 
 # ------------------------------------------------------------------------------------ styles

@@ -50,21 +50,23 @@ class OutputSet:
         if any(_key(t) == _key(target) for t, _, _ in self._staged):
             raise NprError(f"{target}: the same output is written twice")
         check_destination(target)
-        try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=_folder(target))
-        except OSError as exc:
-            raise NprError(f"{target}: cannot write output ({exc.strerror})") from None
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(data)
-            os.chmod(tmp, 0o644)
-        except BaseException as exc:
-            _unlink(tmp)
-            if isinstance(exc, OSError):
-                raise NprError(f"{target}: cannot write output ({exc.strerror})") from None
-            raise
         digest = hashlib.sha256(data).hexdigest()
-        self._staged.append((target, tmp, digest))
+        # Ctrl-C waits while a temporary exists that is not yet on the list discard() clears
+        with _interrupt_deferred():
+            try:
+                fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=_folder(target))
+            except OSError as exc:
+                raise NprError(f"{target}: cannot write output ({exc.strerror})") from None
+            try:
+                with os.fdopen(fd, "wb") as fh:
+                    fh.write(data)
+                os.chmod(tmp, 0o644)
+            except BaseException as exc:
+                _unlink(tmp)
+                if isinstance(exc, OSError):
+                    raise NprError(f"{target}: cannot write output ({exc.strerror})") from None
+                raise
+            self._staged.append((target, tmp, digest))
         return digest
 
     def digests(self) -> dict[str, str]:

@@ -14,9 +14,9 @@ from nprcli.camera import Camera, orbit_camera
 from nprcli.mesh.shapes import as_mesh, icosphere
 from nprcli.pipeline import Features, Pipeline
 
-# the bunny scan from the shared test models (beside the project, or $NPR_MODELS)
-BUNNY = str(Path(os.environ.get("NPR_MODELS") or Path(__file__).resolve().parents[3] / "shared" / "models")  # checkout/../shared
-            / "stanford-bunny.obj")
+# the bunny scan from the shared test models (beside the checkout, or $NPR_MODELS)
+_MODELS = os.environ.get("NPR_MODELS") or Path(__file__).resolve().parents[3] / "shared" / "models"
+BUNNY = str(Path(_MODELS) / "stanford-bunny.obj")
 
 
 def _sphere(size: int):

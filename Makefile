@@ -3,7 +3,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test bench clean
+.PHONY: install demo test bench fuzz clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -33,6 +33,11 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m compileall -q nprcli  # byte-compiled once, even where PYTHONDONTWRITEBYTECODE is set
 	$(BIN)/python -m bench.run
+
+# Random and mutated readers' bytes, styles and flags through the CLI (never part of make test):
+# 10,000 cases, seed 0; FUZZ="--seed 7 --cases 50000" for other runs, --case N for one again.
+fuzz: $(STAMP)
+	$(BIN)/python tests/fuzz/run_fuzz.py $(FUZZ)
 
 # The drawings tests/test_golden.py compares fresh renders with (see tests/golden/make_goldens.py):
 # run after an intended change to what npr draws, and commit tests/golden/.

@@ -151,6 +151,36 @@ def test_style_long_values_are_quoted_short(tmp_path):
     assert len(line) < 300, line
 
 
+@pytest.mark.parametrize("text, phrase", [
+    ("line_sets: [{thickness: 1.0e+12}]", "line_sets[0].thickness: must be <= 1000"),
+    ("line_sets: [{dash: {dash: 1.0e-9}}]", "dash.dash: must be >= 0.1"),
+    ("line_sets: [{stroke_shape: {max_edge: 1.0e-9}}]", "max_edge: must be >= 0.1"),
+    ("line_sets: [{jitter: {wavelength: 1.0e-9}}]", "wavelength: must be >= 0.1"),
+    ("line_sets: [{pressure: {shape: custom, points: [[0, 1.0e+300], [1, 0]]}}]", "must be <= 100"),
+    ("plotter: {enabled: true, pen_width: 1.0e-9}", "pen_width: must be >= 0.01"),
+    ("fills: [{type: stipple, spacing: 0.001}]", "fills[0].spacing: must be >= 0.1"),
+    ("fills: [{type: hatch, max_piece: 0.0001}]", "max_piece: must be >= 0.1"),
+    ("sections: [[0, 0, 0, 1.0e+300, 0, 1]]", "must be between -1e+150 and 1e+150"),
+    ("seed: 100000000000000000000000", "seed: must be between"),
+])
+def test_style_values_that_only_make_work(tmp_path, cube, text, phrase):
+    style = tmp_path / "work.yaml"
+    style.write_text(text + "\n")
+    out = tmp_path / "x.png"
+    _precious(out)
+    _error(npr("render", cube, "--style", style, "-o", out, "--size", "64x64"), "work.yaml:1:", phrase)
+    _untouched(out)
+
+
+def test_fill_memory_grows_with_marks(tmp_path, cube):
+    """A hatch whose marks outgrow memory is refused before it runs (its length, not the image)."""
+    style = tmp_path / "long.yaml"
+    style.write_text("fills: [{type: hatch, length: 1000}]\n")
+    res = npr("render", cube, "--style", style, "-o", tmp_path / "x.svg", "--size", "300x300",
+              env={"NPR_MEMORY_LIMIT": "2G"})
+    _error(res, "x.svg", "a 300x300 G-buffer needs ~")
+
+
 # ------------------------------------------------------------------------ image and page size
 
 def test_png_size_refused_before_allocating(tmp_path, cube):
@@ -163,12 +193,14 @@ def test_png_size_refused_before_allocating(tmp_path, cube):
 
 def test_page_size_from_style_refused(tmp_path, cube):
     style = tmp_path / "big.yaml"
-    style.write_text("page: {size: [60000, 40000]}\nfills: [{type: toon}]\n")
+    style.write_text("page: {size: [30000, 20000]}\nfills: [{type: toon}]\n")
     svg = tmp_path / "x.svg"
     _precious(svg)
     res = npr("render", cube, "--style", style, "-o", svg, env={"NPR_MEMORY_LIMIT": "2G"})
-    _error(res, "x.svg", "a 60000x40000 G-buffer needs ~", "the limit is", "NPR_MEMORY_LIMIT")
+    _error(res, "x.svg", "a 30000x20000 G-buffer needs ~", "the limit is 2 GiB (NPR_MEMORY_LIMIT)")
     _untouched(svg)
+    style.write_text("page: {size: [60000, 40000]}\n")
+    _error(npr("render", cube, "--style", style, "-o", svg), "big.yaml:1:", "page.size[0]: must be <= 32768")
 
 
 def test_huge_svg_without_per_pixel_work_is_drawn(tmp_path, cube):

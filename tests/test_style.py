@@ -152,7 +152,11 @@ def test_negative_thickness():
 
 def test_range_messages():
     assert "page.margin: must be <= 0.45, got 0.5" in error_of("page: {margin: 0.5}")
-    assert "line_sets[0].dash.gap: must be > 0, got 0" in error_of("line_sets: [{dash: {gap: 0}}]")
+    assert "page.dpi: must be > 0, got 0" in error_of("page: {dpi: 0}")
+    assert "line_sets[0].dash.gap: must be >= 0.1, got 0" in error_of("line_sets: [{dash: {gap: 0}}]")
+    assert "line_sets[0].thickness: must be <= 1000, got 5000" in error_of("line_sets: [{thickness: 5000}]")
+    assert "line_sets[0].lighting.direction[0]: must be between -1e+150 and 1e+150, got 1e+300" in error_of(
+        "line_sets: [{lighting: {direction: [1.0e+300, 0, 1]}}]")
     assert "line_sets[0].jitter.overdraw: must be <= 8, got 9" in error_of("line_sets: [{jitter: {overdraw: 9}}]")
 
 
@@ -289,11 +293,11 @@ def test_json_schema_structure():
         for prop in node["properties"].values():
             assert prop["description"] and "default" in prop
     ls = schema["$defs"]["LineSet"]["properties"]
-    assert ls["thickness"] == {"type": "number", "minimum": 0, "description": ls["thickness"]["description"],
-                               "default": 1.5}
+    assert ls["thickness"] == {"type": "number", "minimum": 0, "maximum": 1000.0,
+                               "description": ls["thickness"]["description"], "default": 1.5}
     assert ls["cap"]["enum"] == ["round", "butt", "square"]
     assert ls["pressure"]["anyOf"][0] == {"$ref": "#/$defs/Pressure"}
-    assert schema["$defs"]["Dash"]["properties"]["gap"]["exclusiveMinimum"] == 0
+    assert schema["$defs"]["Dash"]["properties"]["gap"]["minimum"] == 0.1
 
 
 def _validate(value, schema, root, path="$"):

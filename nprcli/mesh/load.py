@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from nprcli.camera import MAX_COORD
-from nprcli.errors import NprError
+from nprcli.errors import NprError, excerpt
 from nprcli.mesh.ply_strips import has_strips, read_ply_strips
 
 FAST_FORMATS = {".obj", ".off"}
@@ -108,11 +108,11 @@ def _validate(name: str, objects: list[RawObject]) -> list[RawObject]:
         raise NprError(f"{name}: the file has no faces (a point cloud, or empty)")
     for o in objects:
         if not np.all(np.isfinite(o.vertices)):
-            raise NprError(f"{name}: object '{o.name}' has NaN or infinite vertex coordinates")
-        if np.abs(o.vertices).max() > MAX_COORD:
-            raise NprError(f"{name}: object '{o.name}' has vertex coordinates beyond ±{MAX_COORD:g}")
+            raise NprError(f"{name}: object {excerpt(o.name)} has NaN or infinite vertex coordinates")
+        if len(o.vertices) and np.abs(o.vertices).max() > MAX_COORD:
+            raise NprError(f"{name}: object {excerpt(o.name)} has vertex coordinates beyond ±{MAX_COORD:g}")
         if o.faces.min() < 0 or o.faces.max() >= len(o.vertices):
-            raise NprError(f"{name}: object '{o.name}' has face indices outside its {len(o.vertices)} vertices")
+            raise NprError(f"{name}: object {excerpt(o.name)} has face indices outside its {len(o.vertices)} vertices")
     return objects
 
 

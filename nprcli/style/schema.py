@@ -40,6 +40,13 @@ def _bundled_dir() -> Path:
 
 BUNDLED_DIR = _bundled_dir()
 MAX_STYLE_BYTES = 4 * 2**20   # a style is a few KB; bigger files are something else
+# Bounds past which a value only makes work or overflow, whatever the drawing:
+MAX_NUMBER = 1e150     # any number: its square stays finite (directions, planes, distances)
+MAX_INT = 2**63 - 1    # any integer: seeds and counts go through int64
+MAX_PIXELS = 32768     # an image side, as the CLI's --size
+MAX_WIDTH_PX = 1000.0  # a stroke or dot width, a jitter amplitude: round caps and joins have sqrt(w) points
+MAX_FACTOR = 100.0     # a thickness factor (pressure, distance, lighting)
+MIN_STEP_PX = 0.1      # dashes, jitter wavelengths, hatch pieces, subdivided edges: points per px of stroke
 
 COLOR_NAMES = {"black": "#000000", "white": "#ffffff", "grey": "#808080", "gray": "#808080",
                "red": "#ff0000", "green": "#00ff00", "blue": "#0000ff"}
@@ -101,7 +108,7 @@ class Page:
     """Output page: size, margin, background, dpi."""
 
     size: Optional[tuple] = opt(None, "array", "image size in pixels [width, height]; the CLI --size wins",
-                                nullable=True, items=(Spec("int", min=1), Spec("int", min=1)))
+                                nullable=True, items=(Spec("int", min=1, max=MAX_PIXELS),) * 2)
     margin: float = opt(0.05, "float", "margin as a fraction of the image", min=0, max=0.45)
     background: Optional[str] = opt("#ffffff", "color", "background colour, or null for transparent",
                                     nullable=True)
@@ -143,7 +150,7 @@ class Plotter:
 
     enabled: bool = opt(False, "bool", "what a pen draws: one layer and colour per pen, strokes wider than "
                         "the pen as parallel passes, fill regions hatched, travel ordering (the CLI --plotter)")
-    pen_width: float = opt(0.5, "float", "pen width in mm", gt=0)
+    pen_width: float = opt(0.5, "float", "pen width in mm", min=0.01, max=100)
     tolerance: float = opt(0.05, "float", "strokes whose ends are closer than this (mm) are drawn without "
                            "lifting the pen", min=0)
 
@@ -180,7 +187,7 @@ class Pressure:
     min: float = opt(0.2, "float", "relative thickness at the thin end(s)", min=0, max=1)
     points: Optional[list] = opt(None, "array", "for custom: [u along stroke 0..1, thickness factor >= 0], sorted by u",
                                  nullable=True, min_items=2,
-                                 items=Spec("array", items=(num(min=0, max=1), num(min=0))))
+                                 items=Spec("array", items=(num(min=0, max=1), num(min=0, max=MAX_FACTOR))))
 
     def _check(self):
         if self.shape == "custom" and self.points is None:
@@ -201,7 +208,8 @@ class Distance:
                                 nullable=True, min=0)
     far: Optional[float] = opt(None, "float", "camera distance where it ends; null = farthest point of the model",
                                nullable=True, min=0)
-    thickness: tuple = opt((1.0, 0.4), "array", "thickness factor [at near, at far]", items=(num(min=0), num(min=0)))
+    thickness: tuple = opt((1.0, 0.4), "array", "thickness factor [at near, at far]",
+                     items=(num(min=0, max=MAX_FACTOR), num(min=0, max=MAX_FACTOR)))
     brightness: tuple = opt((0.0, 0.0), "array", "brightness added [at near, at far]",
                             items=(num(min=0, max=1), num(min=0, max=1)))
 
@@ -218,8 +226,8 @@ class Lighting:
     direction: tuple = opt((-1.0, 1.0, 1.0), "array", "direction toward the light in camera space "
                            "(x right, y up, z toward the viewer)", items=(num(), num(), num()))
     mode: str = opt("thickness", "enum", "what the light modulates", choices=("thickness", "brightness", "both"))
-    lit: float = opt(0.5, "float", "thickness factor (or brightness) where fully lit", min=0)
-    unlit: float = opt(2.0, "float", "thickness factor (or brightness) where unlit", min=0)
+    lit: float = opt(0.5, "float", "thickness factor (or brightness) where fully lit", min=0, max=MAX_FACTOR)
+    unlit: float = opt(2.0, "float", "thickness factor (or brightness) where unlit", min=0, max=MAX_FACTOR)
 
     def _check(self):
         if not any(self.direction):
@@ -231,8 +239,8 @@ class Lighting:
 class Dash:
     """Dashed strokes."""
 
-    dash: float = opt(6.0, "float", "dash length in px", gt=0)
-    gap: float = opt(4.0, "float", "gap length in px", gt=0)
+    dash: float = opt(6.0, "float", "dash length in px", min=MIN_STEP_PX)
+    gap: float = opt(4.0, "float", "gap length in px", min=MIN_STEP_PX)
 
 
 @dataclass(frozen=True)
@@ -240,8 +248,8 @@ class Jitter:
     """Hand-drawn noise."""
 
     thickness: float = opt(0.0, "float", "relative thickness noise amplitude", min=0, max=1)
-    amplitude: float = opt(0.0, "float", "geometric displacement in px", min=0)
-    wavelength: float = opt(20.0, "float", "noise wavelength in px", gt=0)
+    amplitude: float = opt(0.0, "float", "geometric displacement in px", min=0, max=MAX_WIDTH_PX)
+    wavelength: float = opt(20.0, "float", "noise wavelength in px", min=MIN_STEP_PX)
     overdraw: int = opt(1, "int", "number of repeated strokes", min=1, max=8)
 
 
@@ -302,7 +310,7 @@ class StrokeShape:
                             min=0, max=1)
     bulge: float = opt(0.2, "float", "height of a curved edge as a fraction of its length", min=0, max=1)
     max_edge: float = opt(12.0, "float", "edges longer than this (px) are first cut into equal pieces, so long "
-                          "straight lines get a row of small curves, not one big one", gt=0)
+                          "straight lines get a row of small curves, not one big one", min=MIN_STEP_PX)
     seed: int = opt(0, "int", "seed of the random choice", min=0)
 
 
@@ -313,7 +321,7 @@ class LineSet:
     name: str = opt("", "str", "line set name; default 'set<index>'")
     select: Select = opt(Select, "object", "which lines to draw")
     color: str = opt("#000000", "color", "stroke colour: '#rgb', '#rrggbb' or " + ", ".join(COLOR_NAMES))
-    thickness: float = opt(1.5, "float", "stroke width in px", min=0)
+    thickness: float = opt(1.5, "float", "stroke width in px", min=0, max=MAX_WIDTH_PX)
     alpha: float = opt(1.0, "float", "opacity", min=0, max=1)
     brightness: Optional[float] = opt(None, "float", "grey level 0 (black) .. 1 (white); overrides the colour's",
                                       nullable=True, min=0, max=1)
@@ -361,15 +369,16 @@ class Fill:
     bands: int = opt(8, "int", "toon: flat bands per linear gradient in SVG output", min=2, max=64)
     # marks (stipple, hatch, engrave lines)
     color: str = opt("#000000", "color", "ink colour of dots, hatches and engraved lines")
-    thickness: float = opt(1.0, "float", "stipple dot diameter / hatch line width in px", gt=0)
-    spacing: float = opt(4.0, "float", "stipple cell size / hatch particle spacing in px", gt=0)
+    thickness: float = opt(1.0, "float", "stipple dot diameter / hatch line width in px", gt=0, max=MAX_WIDTH_PX)
+    spacing: float = opt(4.0, "float", "stipple cell size / hatch particle spacing in px", min=MIN_STEP_PX)
     gamma: float = opt(1.0, "float", "tone curve: darkness ** gamma (< 1 darkens, > 1 lightens)", gt=0)
     ambient_tone: float = opt(0.0, "float", "stipple/hatch/engrave/sketch: brightness = a + (1 - a) max(L.n, 0)",
                               min=0, max=1)
     bright: float = opt(0.85, "float", "hatch: brightness above which a particle is in a bright spot (no hatch)",
                         min=0, max=1)
     length: float = opt(0.04, "float", "hatch: world-space hatch length as a fraction of the model diagonal", gt=0)
-    max_piece: float = opt(4.0, "float", "hatch: longest straight piece of a hatch line on screen, px", gt=0)
+    max_piece: float = opt(4.0, "float", "hatch: longest straight piece of a hatch line on screen, px",
+                           min=MIN_STEP_PX)
     # engrave (Leister): plane families
     planes: list = opt([(1.0, 0.35, 0.0, 0.0, 0.012)], "array",
                        "engrave: plane families [e_x, e_y, e_z, e_4, a]: world normal e, offset e_4 and period a "
@@ -524,6 +533,9 @@ def _convert(value, spec: Spec, path):
             raise _Invalid(path, f"must be > {_num(spec.gt)}, got {_num(value)}")
         if spec.max is not None and value > spec.max:
             raise _Invalid(path, f"must be <= {_num(spec.max)}, got {_num(value)}")
+        bound = MAX_NUMBER if kind == "float" else MAX_INT
+        if abs(value) > bound:
+            raise _Invalid(path, f"must be between -{_num(bound)} and {_num(bound)}, got {_num(value)}")
     elif kind == "enum" and value not in spec.choices:
         raise _Invalid(path, f"unknown value {excerpt(value)}, expected one of {', '.join(spec.choices)}"
                              + _did_you_mean(value, spec.choices))

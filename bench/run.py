@@ -1,4 +1,5 @@
-"""`make bench`: end-to-end time, stage split, sweep vs brute force, ray throughput.
+"""`make bench`: end-to-end time, stage split, sweep vs brute force, ray throughput, big general
+scenes through the CLI beside Blender Line Art, large PNGs.
 
 Timings are medians of repeated runs on this machine; nothing here fails on timing.
 """
@@ -226,13 +227,180 @@ def accuracy() -> None:
     print()
 
 
+GNU_TIME = "/usr/bin/time"
+
+
+def measured(cmd: list[str], cwd: str | None = None, timeout: float | None = None) -> tuple[float, float, str]:
+    """(wall seconds, peak resident MB, output) of one command; seconds is inf when it ran past
+    ``timeout`` (the command and its children are then killed). The peak comes from GNU time
+    (-f %M), which forks the command from its own small process: a child forked from this one,
+    as big as it may be after rendering in process, would report this process's size as its
+    peak (Linux keeps the larger high-water mark across exec). NaN without GNU time."""
+    import signal
+    gnu = os.path.exists(GNU_TIME) and sys.platform.startswith("linux")
+    with tempfile.NamedTemporaryFile("r", suffix=".rss") as rss:
+        full = [GNU_TIME, "-f", "%M", "-o", rss.name, *cmd] if gnu else cmd
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(full, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=cwd, text=True,
+                                start_new_session=True)
+        try:
+            out, _ = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+            return float("inf"), float("nan"), ""
+        seconds = time.perf_counter() - t0
+        if proc.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{out[-2000:]}")
+        text = rss.read().split() if gnu else []
+    peak = float(text[-1]) / 1024 if text else float("nan")
+    return seconds, peak, out
+
+
+def quick() -> bool:
+    return "--quick" in sys.argv[1:] or os.environ.get("NPR_BENCH_QUICK", "") not in ("", "0")
+
+
+ISECT_LINES = "contour,boundary,crease,intersection"
+GENERAL = [  # label, npr's file, Line Art's file (the same triangles; line_art.py reads one OBJ object)
+    ("36 bunnies rotated+scaled, 1 object, PLY", "bunnies36.ply", "bunnies36.obj"),
+    ("36 bunnies rotated+scaled, 1 object, OBJ", "bunnies36.obj", "bunnies36.obj"),
+    ("fertility subdivided x4, connected, OBJ", "fertility4.obj", "fertility4.obj"),
+    ("assembly of 420 parts, GLB nodes", "assembly.glb", "assembly.obj"),
+]
+LINE_ART = Path(os.environ.get("NPR_LINE_ART", ROOT.parent / "shared" / "anchors" / "line_art.py"))
+
+
+def general() -> None:
+    """Big scenes that are not copies, through the whole CLI from files, side by side with
+    Blender Line Art on the same triangles and camera (when blender is installed)."""
+    import shutil
+
+    from bench import scenes
+
+    repeat = 1 if quick() else 3
+    timeout = float(os.environ.get("NPR_BENCH_TIMEOUT", "60"))
+    rows = GENERAL[::3] if quick() else GENERAL  # quick: the PLY scene and the assembly
+    blender = shutil.which(os.environ.get("NPR_BLENDER", "blender"))
+    have_la = blender is not None and LINE_ART.exists()
+    print("## General scenes: whole `npr render` from files (1024x1024 SVG, default style), "
+          "Line Art on the same triangles and view")
+    paths = scenes.build(MODELS)
+    print(f"(scene files in {scenes.cache_dir()}; best and median of {repeat} run(s), npr and Line Art alternating;"
+          f" peak = the process's peak resident memory; a run past {timeout:.0f} s (NPR_BENCH_TIMEOUT) is"
+          " stopped and not repeated)")
+    if not have_la:
+        print("(blender not found: Line Art columns skipped; install Debian's blender to compare)")
+    camera = scenes.line_art_camera()
+    la_done: dict = {}  # Line Art runs per (file, intersections): the PLY and OBJ rows share them
+    faces: dict = {}
+    head = f"{'scene':40s} {'int.':>4s} {'faces':>8s} {'npr best':>8s} {'median':>7s} {'peak MB':>7s}"
+    if have_la:
+        head += f" {'LA best':>8s} {'median':>7s} {'peak MB':>7s} {'ratio':>6s}"
+    print(head + "  top npr stages (best run)")
+
+    def secs(t):
+        return f">{timeout:.0f}" if t == float("inf") else f"{t:.2f}"
+
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, name, la_name in rows:
+            for isect in (False, True):
+                lines = ["--lines", ISECT_LINES] if isect else []
+                la_key = (la_name, isect)
+                npr_runs, la_runs = [], la_done.get(la_key, [])
+                for _ in range(repeat):
+                    if not npr_runs or npr_runs[-1][0] != float("inf"):
+                        stats_path = Path(tmp) / "stats.json"
+                        t, peak, _ = measured([NPR, "render", str(paths[name]), "-o", f"{tmp}/o.svg", *camera,
+                                               *lines, "--stats", str(stats_path)], timeout=timeout)
+                        stats = json.loads(stats_path.read_text()) if t != float("inf") else None
+                        stats_path.unlink(missing_ok=True)
+                        npr_runs.append((t, peak, stats))
+                    if have_la and la_key not in la_done:
+                        t, peak, out = measured([blender, "-b", "--factory-startup", "-P", str(LINE_ART), "--",
+                                                 str(paths[la_name]), f"{tmp}/la_", f"isect={int(isect)}"],
+                                                cwd=tmp, timeout=timeout)
+                        la_runs.append((t, peak, out))
+                la_done[la_key] = la_runs
+                best = min(npr_runs, key=lambda r: r[0])
+                med = statistics.median(r[0] for r in npr_runs)
+                if best[2]:
+                    faces[name] = best[2]["counts"]["faces"]
+                peak = max(r[1] for r in npr_runs)
+                row = (f"{label:40s} {'yes' if isect else 'no':>4s} {faces.get(name, 0):8d} {secs(best[0]):>8s} "
+                       f"{secs(med):>7s} {'-' if np.isnan(peak) else f'{peak:.0f}':>7s}")
+                if have_la:
+                    la_med = statistics.median(r[0] for r in la_runs)
+                    ratio = f"{med / la_med:5.2f}x" if np.isfinite(med) else f">{timeout / la_med:4.1f}x"
+                    row += (f" {secs(min(r[0] for r in la_runs)):>8s} {secs(la_med):>7s} "
+                            f"{max(r[1] for r in la_runs):7.0f} {ratio:>6s}")
+                top = sorted(best[2]["stages"].items(), key=lambda kv: -kv[1])[:4] if best[2] else []
+                print(row + "  " + ", ".join(f"{k} {v:.2f}" for k, v in top), flush=True)
+    print("(ratio = npr median / Line Art median, whole processes: Line Art's includes Blender's start-up and OBJ"
+          " import, npr's its imports and file reading; target <= 0.5x. --quick or NPR_BENCH_QUICK=1: one run of"
+          " two scenes)")
+    print()
+
+
+def png_large() -> None:
+    """The bunny as a 4096 x 4096 PNG: rasterization alone (in process) and the whole process,
+    peak memory, and agreement with cairosvg rendering the SVG of the same drawing."""
+    import io
+
+    from PIL import Image
+
+    import nprcli
+
+    print("## Large PNG: bunny at 4096x4096 (exact-coverage AA; target <= 1 s rasterizing, <= 500 MB)")
+    model = MODELS / "stanford-bunny.obj"
+    with tempfile.TemporaryDirectory() as tmp:
+        for style in ("default", "pencil"):
+            drawing = nprcli.render(model, style=style, size=(4096, 4096))
+            ras = []
+            for _ in range(3):
+                t0 = time.perf_counter()
+                img = drawing.image()
+                ras.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            png = drawing.to_png()
+            enc = time.perf_counter() - t0 - min(ras)
+            whole = [measured([NPR, "render", str(model), "-o", f"{tmp}/b.png", "--size", "4096x4096",
+                               "--style", style]) for _ in range(1 if quick() else 3)]
+            agree = ""
+            try:
+                import cairosvg
+                ref = Image.open(io.BytesIO(cairosvg.svg2png(bytestring=drawing.to_svg(), output_width=4096,
+                                                             output_height=4096)))
+                grey = [_grey(im) for im in (img, ref)]
+                line = (grey[0] < 254.5) | (grey[1] < 254.5)
+                d = np.abs(grey[0] - grey[1])[line]
+                agree = (f"   vs cairosvg on {int(line.sum())} line px: mean {d.mean():.2f}, "
+                         f"p99 {np.percentile(d, 99):.1f}")
+            except ImportError:
+                agree = "   (cairosvg not installed: no agreement check)"
+            print(f"{style:8s} rasterize {min(ras):.2f} s (best of 3), PNG encoding {enc:.2f} s "
+                  f"({len(png) / 1e6:.1f} MB); whole process {min(w[0] for w in whole):.2f} s, "
+                  f"peak {max(w[1] for w in whole):.0f} MB{agree}")
+    print()
+
+
+def _grey(img) -> np.ndarray:
+    rgba = np.asarray(img.convert("RGBA"), np.float64)
+    a = rgba[..., 3:4] / 255.0
+    return (rgba[..., :3] * a + 255.0 * (1 - a)) @ np.array([0.299, 0.587, 0.114])
+
+
 SECTIONS = {"e2e": end_to_end, "sweep": sweep_vs_brute, "rays": ray_throughput, "scale": scale,
-            "lines": line_types, "textured": textured, "fills": fills, "accuracy": accuracy}
+            "lines": line_types, "textured": textured, "fills": fills, "png": png_large, "general": general,
+            "accuracy": accuracy}
 
 
 def main() -> None:
-    for name in SECTIONS:  # in this order, whichever were asked for (all by default)
-        if not sys.argv[1:] or name in sys.argv[1:]:
+    """`python -m bench.run [--quick] [SECTION ...]`: the sections asked for (all by default), in
+    this order; --quick (or NPR_BENCH_QUICK=1) runs the general scenes once each, two of them."""
+    asked = [a for a in sys.argv[1:] if not a.startswith("--")]
+    for name in SECTIONS:
+        if not asked or name in asked:
             SECTIONS[name]()
 
 

@@ -4,17 +4,19 @@ The plan is made up front and checked before any work starts: inputs are expande
 folders, globs), sorted and deduplicated; every input gets its output names from a template;
 two inputs that would write the same file are a usage error.  Then each input is rendered by
 :func:`render_one` -- a top-level function taking plain picklable arguments, so the same job
-runs in-process (``--jobs 1``), in a spawn-based process pool, or on a Dask cluster.  One bad
-model never stops the batch: its error is recorded and the rest render.
+runs in-process (``--jobs 1``), in a spawn-based process pool, or on a Dask cluster
+(:mod:`nprcli.cluster`).  One bad model never stops the batch: its error is recorded and the
+rest render.  Inputs and the output folder may be fsspec URLs (:mod:`nprcli.storage`).
 """
 
 from __future__ import annotations
 
-import gc
+import contextlib
 import glob
 import hashlib
 import json
 import os
+import statistics
 import string
 import sys
 import time
@@ -23,8 +25,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable
 
+from nprcli import storage
 from nprcli.errors import NprError
-from nprcli.output.atomic import OutputSet, check_destination, write_atomic
+from nprcli.output.atomic import OutputSet
 
 MESH_EXTS = (".obj", ".off", ".ply", ".stl", ".glb", ".gltf")
 NAME_FIELDS = ("stem", "ext", "style", "frame", "parent", "index")
@@ -33,7 +36,6 @@ DEFAULT_TEMPLATE = "{stem}-{style}"
 KEEP_APART = (("the extension", "{stem}-{ext}-{style}"), ("the folder", "{parent}-{stem}-{style}"),
               ("the folder and the extension", "{parent}-{stem}-{ext}-{style}"),
               ("the index", "{stem}-{index}-{style}"))
-SCHEDULER_SECONDS = 3.0     # a Dask scheduler must answer within this (then 5 s more to connect)
 _GLOB_CHARS = set("*?[")
 
 # exit codes
@@ -64,8 +66,11 @@ def expand_inputs(patterns: Iterable[str]) -> list[str]:
     that does not exist, or a glob that matches nothing, is a usage error.
     """
     found: list[str] = []
+    urls: list[str] = []
     for pat in patterns:
-        if os.path.isdir(pat):
+        if storage.is_url(pat):
+            urls += storage.expand_url(pat, _is_mesh)
+        elif os.path.isdir(pat):
             found += _walk(pat)
         elif os.path.isfile(pat):
             found.append(pat)
@@ -83,6 +88,8 @@ def expand_inputs(patterns: Iterable[str]) -> list[str]:
     seen: dict[str, str] = {}
     for p in sorted(os.path.normpath(p) for p in found):
         seen.setdefault(os.path.realpath(p), p)
+    for u in sorted(urls):
+        seen.setdefault(storage.normalize(u), u)
     out = sorted(seen.values())
     if not out:
         raise NprError(f"no mesh files ({', '.join(MESH_EXTS)}) in {', '.join(patterns)}")
@@ -123,7 +130,7 @@ def check_template(template: str) -> None:
 def output_name(template: str, input_path: str, style_name: str, index: int, frame: int = 0) -> str:
     p = Path(input_path)
     fields = {"stem": p.stem, "ext": p.suffix.lstrip("."), "style": style_name, "frame": frame,
-              "parent": Path(os.path.abspath(input_path)).parent.name, "index": index}
+              "parent": storage.parent_name(input_path), "index": index}
     try:
         return template.format(**fields)
     except (ValueError, KeyError, IndexError, AttributeError, TypeError) as exc:
@@ -167,7 +174,7 @@ def plan(inputs: list[str], out_dir: str, template: str | None, style_name: str,
         check_template(template)
         names = [output_name(template, inp, style_name, i) for i, inp in enumerate(inputs)]
         added = [""] * len(inputs)
-    root = os.path.normcase(os.path.abspath(out_dir))
+    root = storage.key(out_dir)
     owner: dict[str, str] = {}
     jobs = []
     for i, inp in enumerate(inputs):
@@ -176,9 +183,9 @@ def plan(inputs: list[str], out_dir: str, template: str | None, style_name: str,
             raise NprError(f"name template: '{name}' (from {inp}) must be a relative file name")
         outs = []
         for fmt in formats:
-            path = os.path.join(out_dir, f"{name}.{fmt}")
-            key = os.path.normcase(os.path.abspath(path))
-            if os.path.commonpath([root, key]) != root:
+            path = storage.join(out_dir, f"{name}.{fmt}")
+            key = storage.key(path)
+            if not storage.inside(root, key):
                 raise NprError(f"name template: '{name}' (from {inp}) leaves the output folder {out_dir}")
             if key in owner:
                 raise NprError(f"output name collision: {owner[key]} and {inp} both write {path} "
@@ -194,7 +201,7 @@ def naming_note(jobs: list[Job]) -> str:
     by_what: dict[str, list[str]] = defaultdict(list)
     for job in jobs:
         if job.added:
-            by_what[job.added].append(Path(job.outputs[0][0]).name)
+            by_what[job.added].append(storage.basename(job.outputs[0][0]))
     parts = [f"{what} added to {len(names)} ({', '.join(names[:2])}{', ...' if len(names) > 2 else ''})"
              for what, names in by_what.items()]
     return "; names kept apart: " + "; ".join(parts) if parts else ""
@@ -207,36 +214,44 @@ def take_shard(jobs: list[Job], shard: tuple[int, int] | None) -> list[Job]:
     return [j for j in jobs if j.index % n == i - 1]
 
 
-# ------------------------------------------------------------------ worker ---
-
 # ----------------------------------------------------------- what made an output ---
 
 def _sha256_file(path: str, h=None) -> str:
     h = h or hashlib.sha256()
+    if storage.is_url(path):
+        h.update(storage.read_bytes(path))
+        return h.hexdigest()
     with open(path, "rb") as fh:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             h.update(chunk)
     return h.hexdigest()
 
 
+def _recipe_digest(input_path: str, style, camera: dict, size, lines, hidden: bool, seed) -> str | None:
+    from nprcli import __version__
+    from nprcli.style.schema import style_hash
+
+    recipe = {"npr": __version__, "style": style_hash(style), "camera": camera, "size": size,
+              "lines": lines, "hidden": hidden, "seed": seed}
+    h = hashlib.sha256(json.dumps(recipe, sort_keys=True).encode())
+    try:
+        return _sha256_file(input_path, h)
+    except (OSError, NprError):
+        return None
+
+
 def render_digest(input_path: str, opt: BatchOptions) -> str | None:
     """sha256 of what an input's outputs are made from: the input's bytes, the style, the
     drawing options and the npr version. None when the input cannot be read (it is then
     rendered, and fails with the reader's error)."""
-    from nprcli import __version__
-    from nprcli.style.schema import style_hash
-
-    recipe = {"npr": __version__, "style": style_hash(opt.style), "camera": opt.camera, "size": opt.size,
-              "lines": opt.lines, "hidden": opt.hidden, "seed": opt.seed}
-    h = hashlib.sha256(json.dumps(recipe, sort_keys=True).encode())
-    try:
-        return _sha256_file(input_path, h)
-    except OSError:
-        return None
+    return _recipe_digest(input_path, opt.style, opt.camera, opt.size, opt.lines, opt.hidden, opt.seed)
 
 
 def sidecar_path(output: str) -> str:
     """Where the record of what made ``output`` lives: a hidden file beside it."""
+    if storage.is_url(output):
+        head, _, name = output.rpartition("/")
+        return f"{head}/.{name}.npr.json"
     p = Path(output)
     return str(p.with_name(f".{p.name}.npr.json"))
 
@@ -253,10 +268,12 @@ def is_trusted(output: str, digest: str | None) -> bool:
     if digest is None:
         return False
     try:
-        rec = json.loads(Path(sidecar_path(output)).read_text())
+        side = sidecar_path(output)
+        text = storage.read_bytes(side) if storage.is_url(side) else Path(side).read_bytes()
+        rec = json.loads(text)
         return (isinstance(rec, dict) and rec.get("made_from") == digest
                 and rec.get("sha256") == _sha256_file(output))
-    except (OSError, ValueError):
+    except (OSError, ValueError, NprError):
         return False
 
 
@@ -266,43 +283,73 @@ def render_one(input_path: str, outputs: list, style, camera: dict, size, lines,
                seed, digest: str | None = None) -> dict:
     """Render one input; never raises. Returns a manifest record (plain JSON-able dict).
 
-    The outputs and, with ``digest``, their sidecars are replaced as one set. Top-level and
-    argument-plain on purpose: it is pickled by reference for process pools ("spawn") and
-    Dask workers.
+    The outputs and, with ``digest``, their sidecars are replaced as one set. An input URL is
+    fetched to a temporary file first; for one, ``digest`` None means "compute it here, from
+    the fetched bytes" (the batch's own process does not download every input to hash it).
+    Top-level and argument-plain on purpose: it is pickled by reference for process pools
+    ("spawn") and Dask workers.
     """
     t0 = time.perf_counter()
     rec = {"input": input_path, "status": "ok", "outputs": [p for p, _ in outputs], "counts": {},
            "seconds": 0.0, "error": None}
+    names: dict[str, str] = {}       # temporary local path -> the URL it stands in for (in errors)
     try:
         from nprcli.request import CameraSpec, RenderRequest, render
 
-        for path, _ in outputs:
-            folder = os.path.dirname(path)
-            if folder and not os.path.isdir(folder):
-                try:
-                    os.makedirs(folder, exist_ok=True)
-                except OSError as exc:
-                    raise NprError(f"{path}: cannot create output folder ({exc.strerror})") from None
-        req = RenderRequest(input_path, [tuple(o) for o in outputs], style, CameraSpec(**camera),
-                            tuple(size) if size else None, list(lines) if lines else None,
-                            bool(hidden), seed)
-        with OutputSet() as staged:
+        with storage.fetched(input_path) as local_input, _staging(outputs) as (staged, local_outputs, stand_ins):
+            names = {local_input: input_path, **stand_ins}
+            if digest is None and local_input != input_path:
+                digest = _recipe_digest(local_input, style, camera, size, lines, hidden, seed)
+            req = RenderRequest(local_input, local_outputs, style, CameraSpec(**camera),
+                                tuple(size) if size else None, list(lines) if lines else None,
+                                bool(hidden), seed)
             stats = render(req, outputs=staged)
             for path, sha in list(staged.digests().items()) if digest else ():
                 staged.add(sidecar_path(path), sidecar_bytes(digest, sha))
             staged.commit()
         rec["counts"] = dict(stats.get("counts", {}))
     except NprError as exc:
-        rec.update(status="failed", error=_one_line(str(exc), input_path))
+        rec.update(status="failed", error=_one_line(_renamed(str(exc), names), input_path))
     except MemoryError:
         rec.update(status="failed", error=f"{input_path}: out of memory")
     except Exception as exc:  # a bug or a third-party failure must not stop the batch
-        rec.update(status="failed", error=_one_line(f"internal error: {type(exc).__name__}: {exc}", input_path))
+        why = _renamed(f"internal error: {type(exc).__name__}: {exc}", names)
+        rec.update(status="failed", error=_one_line(why, input_path))
     if rec["status"] == "failed":
         rec["outputs"] = []
     rec["seconds"] = round(time.perf_counter() - t0, 3)
     return rec
 
+
+@contextlib.contextmanager
+def _staging(outputs: list):
+    """(output set, the (path, format) outputs to render to, {stand-in path: URL}): local
+    outputs are staged beside their targets (folders created); URL outputs are rendered to
+    stand-in local paths and held in memory until written (:class:`nprcli.storage.RemoteOutputSet`)."""
+    urls = [p for p, _ in outputs if storage.is_url(p)]
+    if urls:
+        if len(urls) != len(outputs):
+            raise NprError(f"{urls[0]}: a job writes URLs and local files at once")
+        with storage.RemoteOutputSet(urls) as remote:
+            yield remote, [(remote.stand_in(p), fmt) for p, fmt in outputs], remote.names()
+        return
+    for path, _ in outputs:
+        folder = os.path.dirname(path)
+        if folder and not os.path.isdir(folder):
+            try:
+                os.makedirs(folder, exist_ok=True)
+            except OSError as exc:
+                raise NprError(f"{path}: cannot create output folder ({exc.strerror})") from None
+    with OutputSet() as staged:
+        yield staged, [tuple(o) for o in outputs], {}
+
+
+def _renamed(msg: str, names: dict[str, str]) -> str:
+    """``msg`` with every temporary local path replaced by what it stands in for."""
+    for local, url in sorted(names.items(), key=lambda kv: -len(kv[0])):
+        if local != url:
+            msg = msg.replace(local, url)
+    return msg
 
 def _one_line(msg: str, input_path: str) -> str:
     lines = [ln.strip() for ln in str(msg).splitlines() if ln.strip()]
@@ -348,8 +395,10 @@ def _died(job: Job, exc: BaseException) -> dict:
 
 def run_batch(jobs: list[Job], opt: BatchOptions,
               on_result: Callable[[int, int, dict], None] | None = None,
-              fn: Callable = render_one) -> list[dict]:
-    """Run every job; returns one record per job, in job order. ``on_result(done, total, rec)``."""
+              fn: Callable = render_one,
+              on_workers: Callable[[int], None] | None = None) -> list[dict]:
+    """Run every job; returns one record per job, in job order. ``on_result(done, total, rec)``
+    as each finishes; ``on_workers(n)`` once it is known how many inputs render at a time."""
     records: dict[int, dict] = {}
     pending: list[Job] = []
     total = len(jobs)
@@ -361,19 +410,24 @@ def run_batch(jobs: list[Job], opt: BatchOptions,
 
     digests: dict[int, str | None] = {}
     for job in jobs:
-        digests[job.index] = digest = render_digest(job.input, opt)
+        # a URL input is hashed where it is fetched anyway, unless it must be hashed to skip it
+        here = opt.skip_existing or not storage.is_url(job.input)
+        digests[job.index] = digest = render_digest(job.input, opt) if here else None
         if opt.skip_existing and all(is_trusted(p, digest) for p, _ in job.outputs):
             done(job, {"input": job.input, "status": "skipped", "outputs": [p for p, _ in job.outputs],
                        "counts": {}, "seconds": 0.0, "error": None})
         else:
             pending.append(job)
 
+    workers = on_workers or (lambda n: None)
     if opt.scheduler:
-        _run_dask(pending, opt, done, digests)
+        _run_dask(pending, opt, done, digests, workers)
     elif opt.jobs <= 1 or len(pending) <= 1:
+        workers(1)
         for job in pending:
             done(job, fn(*_args(job, opt, digests[job.index])))
     else:
+        workers(min(opt.jobs, len(pending)))
         _run_pool(pending, opt, done, fn, digests)
     return [records[j.index] for j in jobs]
 
@@ -422,91 +476,26 @@ def _pool_pass(jobs: list[Job], opt: BatchOptions, done, fn: Callable, workers: 
 
 
 def _absolute(job: Job) -> Job:
-    return Job(job.index, os.path.abspath(job.input), [(os.path.abspath(p), f) for p, f in job.outputs])
+    def absolute(path: str) -> str:
+        return path if storage.is_url(path) else os.path.abspath(path)
+
+    return Job(job.index, absolute(job.input), [(absolute(p), f) for p, f in job.outputs])
 
 
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
+def _run_dask(pending: list[Job], opt: BatchOptions, done, digests: dict | None = None,
+              on_workers: Callable[[int], None] = lambda n: None) -> None:
+    """Every job on the Dask cluster of ``opt.scheduler`` (an address, or ``local[:N]``), once
+    each worker's npr version is checked."""
+    from nprcli import cluster
 
-
-def _probe_tcp(address: str, seconds: float) -> None:
-    """A refused or unroutable TCP address fails at once (Dask would retry until its timeout)."""
-    import socket
-    from urllib.parse import urlsplit
-
-    parts = urlsplit(address if "://" in address else f"tcp://{address}")
-    if parts.scheme != "tcp":
-        return
-    try:
-        host, port = parts.hostname, parts.port or 8786
-    except ValueError:
-        host = None
-    if not host:
-        raise NprError(f"scheduler {address}: not a HOST:PORT address")
-    try:
-        socket.create_connection((host, port), timeout=seconds).close()
-    except TimeoutError:
-        raise NprError(f"scheduler {address}: no answer within {seconds:g} s") from None
-    except OSError as exc:
-        raise NprError(f"scheduler {address}: cannot connect ({exc.strerror or _first_line(exc)})") from None
-
-
-def probe_scheduler(address: str, seconds: float = SCHEDULER_SECONDS) -> None:
-    """Fail within about ``seconds`` unless a Dask scheduler answers at ``address``: a Client
-    on a port that accepts connections but never answers waits forever."""
-    import asyncio
-
-    from distributed.comm import connect
-
-    async def identify():
-        comm = await connect(address, timeout=seconds)
-        try:
-            await comm.write({"op": "identity"})
-            return await comm.read()
-        finally:
-            comm.abort()
-
-    _probe_tcp(address, seconds)
-    try:
-        reply = asyncio.run(asyncio.wait_for(identify(), seconds))
-    except (TimeoutError, asyncio.TimeoutError):
-        raise NprError(f"scheduler {address}: no answer within {seconds:g} s") from None
-    except Exception as exc:  # refused, reset, or something not Dask answering (garbage frames)
-        raise NprError(f"scheduler {address}: cannot connect ({_first_line(exc)})") from None
-    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
-        raise NprError(f"scheduler {address}: what answers is not a Dask scheduler")
-
-
-def connect_scheduler(address: str):
-    """A Dask Client on ``address``, or one NprError line within seconds."""
-    from dask.distributed import Client
-
-    probe_scheduler(address)
-    hook = sys.unraisablehook
-    # a Client that failed to start complains from __del__ when collected: it is reported here
-    sys.unraisablehook = lambda unraisable: None
-    try:
-        try:
-            return Client(address, timeout=f"{SCHEDULER_SECONDS + 2:g}s", set_as_default=False)
-        except Exception as exc:
-            why = _first_line(exc)
-        gc.collect()
-    finally:
-        sys.unraisablehook = hook
-    raise NprError(f"scheduler {address}: cannot connect ({why})")
-
-
-def _run_dask(pending: list[Job], opt: BatchOptions, done, digests: dict | None = None) -> None:
-    try:
-        from dask.distributed import as_completed
-    except ImportError:
-        raise NprError("a Dask scheduler needs 'pip install npr[dask]'") from None
-    client = connect_scheduler(opt.scheduler)
     digests = digests or {}
-    try:
+    with cluster.dask_client(opt.scheduler, opt.jobs) as client:
+        from dask.distributed import as_completed
+
+        cluster.check_versions(client)
         if not pending:
             return
+        on_workers(max(1, sum(client.nthreads().values())))
         # workers may run elsewhere with another working folder: send absolute paths
         columns = list(zip(*(_args(_absolute(job), opt, digests.get(job.index)) for job in pending)))
         futures = client.map(render_one, *columns, pure=False)
@@ -521,8 +510,6 @@ def _run_dask(pending: list[Job], opt: BatchOptions, done, digests: dict | None 
             if rec["status"] == "ok":
                 rec["outputs"] = [p for p, _ in job.outputs]
             done(job, rec)
-    finally:
-        client.close()
 
 
 # ---------------------------------------------------------------- reports ---
@@ -537,39 +524,67 @@ def exit_code(records: list[dict]) -> int:
     return EXIT_FAILED if any(r["status"] == "failed" for r in records) else EXIT_OK
 
 
-def write_manifest(path: str, records: list[dict]) -> None:
-    text = "".join(json.dumps(r, sort_keys=False) + "\n" for r in records)
-    write_atomic(path, text.encode())
-
-
-def prepare_manifest_dest(path: str) -> None:
-    """Create the manifest's folder, as the output folder is, and check the file can be written."""
-    folder = os.path.dirname(os.path.abspath(path))
-    try:
-        os.makedirs(folder, exist_ok=True)
-    except OSError as exc:
-        raise NprError(f"{path}: cannot create the manifest folder ({exc.strerror})") from None
-    check_destination(path)
-
-
 class Progress:
-    """``\\r[12/40] bunny.obj ok`` on one stderr line."""
+    """The batch's progress on stderr: on a terminal one line rewritten in place,
+    ``\\r[12/40] bunny.obj ok, ETA 1m05s``; elsewhere (``--progress`` into a file or a pipe)
+    the same text as one plain line per input.
+
+    The ETA is the median wall time of the inputs rendered so far (ok or failed; skipped ones
+    take none) times the inputs left, divided by how many render at a time (:meth:`set_workers`,
+    at most the inputs left)."""
 
     def __init__(self, stream=None, enabled: bool = True):
         self.stream = stream or sys.stderr
         self.enabled = enabled
+        self.tty = _isatty(self.stream)
+        self.workers = 1
+        self._seconds: list[float] = []
         self._width = 0
 
+    def set_workers(self, n: int) -> None:
+        self.workers = max(1, int(n))
+
+    def eta(self, left: int) -> float | None:
+        """Seconds until the ``left`` inputs still to do are done; None before any timing."""
+        if left <= 0 or not self._seconds:
+            return None
+        return statistics.median(self._seconds) * left / min(self.workers, left)
+
     def __call__(self, done: int, total: int, rec: dict) -> None:
+        if rec["status"] != "skipped":
+            self._seconds.append(float(rec.get("seconds") or 0.0))
         if not self.enabled:
             return
-        text = f"[{done}/{total}] {os.path.basename(rec['input'])} {rec['status']}"
-        pad = max(0, self._width - len(text))
-        self._width = len(text)
-        self.stream.write("\r" + text + " " * pad)
+        text = f"[{done}/{total}] {storage.basename(rec['input'])} {rec['status']}"
+        eta = self.eta(total - done)
+        if eta is not None:
+            text += f", ETA {format_seconds(eta)}"
+        if not self.tty:
+            self.stream.write(text + "\n")
+        else:
+            pad = max(0, self._width - len(text))
+            self._width = len(text)
+            self.stream.write("\r" + text + " " * pad)
         self.stream.flush()
 
     def close(self) -> None:
-        if self.enabled and self._width:
+        if self.enabled and self.tty and self._width:
             self.stream.write("\n")
             self.stream.flush()
+
+
+def _isatty(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):   # no isatty, or a closed stream
+        return False
+
+
+def format_seconds(seconds: float) -> str:
+    """``7s``, ``1m05s``, ``2h03m`` (rounded up to the next whole second)."""
+    s = max(0, int(-(-seconds // 1)))
+    if s < 60:
+        return f"{s}s"
+    if s < 3600:
+        return f"{s // 60}m{s % 60:02d}s"
+    return f"{s // 3600}h{s % 3600 // 60:02d}m"

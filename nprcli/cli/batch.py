@@ -48,7 +48,8 @@ def parse_formats(text: str) -> list[str]:
 @click.command(cls=ReportingCommand)
 @click.argument("inputs", nargs=-1, required=True)
 @click.option("--style", default=None, help="Bundled style name or a style YAML file (see 'npr style list').")
-@click.option("--out-dir", "-d", "out_dir", required=True, help="Folder for the outputs (created if missing).")
+@click.option("--out-dir", "-d", "out_dir", required=True,
+              help="Folder for the outputs (created if missing), or a URL: s3://bucket/out, gs://..., file://...")
 @click.option("--format", "formats", default="svg", show_default=True,
               help="Comma list of output formats: svg, png, json.")
 @click.option("--name", "template", default=None,
@@ -57,13 +58,16 @@ def parse_formats(text: str) -> list[str]:
                    "would collide.")
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
               help="Parallel worker processes (default: the usable cores).")
-@click.option("--manifest", default=None, help="Write one JSON line per input to this .jsonl file.")
+@click.option("--manifest", default=None,
+              help="Write one JSON line per input to this .jsonl file (or URL), as each input finishes.")
 @click.option("--skip-existing", is_flag=True,
               help="Skip inputs whose outputs all exist, complete, from the same input, style, options and npr.")
 @click.option("--shard", default=None, help="I/N: take only every N-th input, starting at the I-th (1-based).")
 @click.option("--progress/--no-progress", default=None,
               help="Progress line on stderr (default: only when stderr is a terminal).")
-@click.option("--scheduler", default=None, help="Dask scheduler ADDRESS: run the batch on that cluster.")
+@click.option("--scheduler", default=None,
+              help="Dask scheduler ADDRESS (tcp://host:8786): run the batch on that cluster; local or local:N "
+                   "starts a cluster of N worker processes here (default: --jobs, or the usable cores).")
 @click.option("--seed", type=click.IntRange(min=0), default=None, help="Random seed for jitter (default 0).")
 @click.option("--view", callback=_floats(2), help="AZ,EL in degrees: orbit about each model's centre.")
 @click.option("--up", callback=_floats(3), default="0,1,0", show_default=True, help="Up vector X,Y,Z.")
@@ -77,7 +81,7 @@ def parse_formats(text: str) -> list[str]:
 @click.option("--hidden", is_flag=True, help="Also draw hidden lines (grey, dashed, own layer).")
 def batch(inputs, style, out_dir, formats, template, jobs, manifest, skip_existing, shard, progress,
           scheduler, seed, view, up, fov, ortho, size, margin, lines, hidden):
-    """Render every model in INPUTS (files, folders, globs) with one style into OUT_DIR.
+    """Render every model in INPUTS (files, folders, globs, or URLs of them) with one style into OUT_DIR.
 
     Folders are searched recursively for .obj .off .ply .stl .glb .gltf files; globs are
     expanded with ** support (quote them). Output names are checked for collisions before
@@ -95,23 +99,29 @@ def batch(inputs, style, out_dir, formats, template, jobs, manifest, skip_existi
 
 def _run(inputs, style, out_dir, formats, template, jobs, manifest, skip_existing, shard, progress,
          scheduler, seed, view, up, fov, ortho, size, margin, lines, hidden) -> int:
-    from nprcli import batch as b
+    from nprcli import batch as b, manifest as m, storage
     from nprcli.style.schema import load_style
 
+    inputs = [storage.localize(p) for p in inputs]
+    out_dir = storage.localize(out_dir)
+    manifest = storage.localize(manifest) if manifest else None
+    urls = _check_urls([("--out-dir", out_dir), ("--manifest", manifest)] + [("", p) for p in inputs])
     st = load_style(style)
     fmts = parse_formats(formats)
     shard_spec = parse_shard(shard)
     paths = b.expand_inputs(inputs)
     all_jobs = b.plan(paths, out_dir, template, st.name, fmts)   # collisions over ALL inputs
     todo = b.take_shard(all_jobs, shard_spec)
-    if os.path.exists(out_dir) and not os.path.isdir(out_dir):
-        raise NprError(f"--out-dir {out_dir}: exists and is not a folder")
-    try:
-        os.makedirs(out_dir, exist_ok=True)
-    except OSError as exc:
-        raise NprError(f"--out-dir {out_dir}: cannot create folder ({exc.strerror})") from None
+    jobs = _jobs_for([u for u in urls if u != manifest], jobs, scheduler)   # the manifest is written here
+    if not storage.is_url(out_dir):
+        if os.path.exists(out_dir) and not os.path.isdir(out_dir):
+            raise NprError(f"--out-dir {out_dir}: exists and is not a folder")
+        try:
+            os.makedirs(out_dir, exist_ok=True)
+        except OSError as exc:
+            raise NprError(f"--out-dir {out_dir}: cannot create folder ({exc.strerror})") from None
     if manifest:
-        b.prepare_manifest_dest(manifest)
+        m.prepare(manifest)
 
     opt = b.BatchOptions(style=st, camera={"view": view, "up": up, "fov": fov, "ortho": ortho,
                                            "margin": margin},
@@ -120,14 +130,60 @@ def _run(inputs, style, out_dir, formats, template, jobs, manifest, skip_existin
                          scheduler=scheduler)
     show = sys.stderr.isatty() if progress is None else progress
     bar = b.Progress(sys.stderr, enabled=show)
+    log = m.Manifest(manifest) if manifest else None
+
+    def finished(done: int, total: int, rec: dict) -> None:
+        if log:
+            log.append(rec)
+        bar(done, total, rec)
+
+    def started(workers: int) -> None:
+        bar.set_workers(workers)
+        if log:
+            log.start()
+
     try:
-        records = b.run_batch(todo, opt, on_result=bar)
+        records = b.run_batch(todo, opt, on_result=finished, on_workers=started)
+    except BaseException:
+        if log:
+            log.abandon()
+        raise
     finally:
         bar.close()
-    if manifest:
-        b.write_manifest(manifest, records)
+    if log:
+        log.finish(records)
     head, failures = b.summary(records)
     click.echo(head + b.naming_note(todo), err=True)
     for err in failures:
         click.echo(f"  failed: {err}", err=True)
     return b.exit_code(records)
+
+
+def _check_urls(named: list[tuple[str, str | None]]) -> list[str]:
+    """Before anything is read or made: every URL's backend is installed (one error line naming
+    the package). Returns the URLs."""
+    from nprcli import storage
+
+    urls = []
+    for flag, path in named:
+        if path and storage.is_url(path):
+            try:
+                storage.filesystem(path)
+            except NprError as exc:
+                raise NprError(f"{flag} {exc}" if flag else str(exc)) from None
+            urls.append(path)
+    return urls
+
+
+def _jobs_for(urls: list[str], jobs: int | None, scheduler: str | None) -> int | None:
+    """--jobs, or 1 when a URL's filesystem lives in this process's memory (``memory://``):
+    other processes would not see it, so asking for them is an error."""
+    from nprcli import storage
+
+    local = [u for u in urls if storage.in_process_only(u)]
+    if not local:
+        return jobs
+    if scheduler or (jobs or 1) > 1:
+        raise NprError(f"{local[0]}: an in-memory filesystem is seen by this process only "
+                       "(use --jobs 1, without --scheduler)")
+    return 1

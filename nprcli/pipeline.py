@@ -15,6 +15,7 @@ import numpy as np
 from nprcli.camera import Camera
 from nprcli.lines import features as ft
 from nprcli.lines.chains import Polylines, chain_segments, clip_polylines, edge_chains, view_planes
+from nprcli.mesh.edge_lineage import descends_from
 from nprcli.mesh.mesh import Mesh
 from nprcli.stats import Stats
 from nprcli.visibility.elementary import (
@@ -31,12 +32,13 @@ from nprcli.visibility.elementary import (
 from nprcli.visibility.strokes import Stroke, build_strokes
 
 INTERSECTION_TOL_PX = 1e-6
-OCCLUDER_TYPES = ("contour", "silhouette", "boundary", "section")  # curves behind which visibility changes
+OCCLUDER_TYPES = ("contour", "silhouette", "boundary", "section", "fold")  # curves behind which visibility changes
 CREASE_CONTRAST = 2.0      # a crease is this many times sharper than its faces' other edges
 CREASE_MIN_LENGTH = 0.02   # crease chains shorter than this fraction of the diagonal are noise
 CREASE_MIN_EDGES = 4       # ... and so are chains of fewer edges, unless every edge is sharp:
 CREASE_SHARP = 60.0        # a cube's lone 90-degree edge is a crease, a scan's 35-degree kink is not,
 CREASE_FLAT = 0.5          # nor are those between faces flat to within this many degrees (a prism's sides)
+NORMAL_SPLIT = 75.0        # normals are never averaged across an edge this sharp, drawn crease or not
 
 
 @dataclass
@@ -60,13 +62,16 @@ class Features:
 @dataclass
 class Surface:
     """The surface the stages after refinement work on: mesh, its corner normals
-    (F, 3, 3)-indexable, its crease edge ids, and view_dependent (refinement for this view made
-    a new mesh, so nothing computed on it is kept for other views)."""
+    (F, 3, 3)-indexable, the ids of the edges its normals are split across (drawn creases and
+    other sharp edges: where no smooth contour runs), view_dependent (refinement for this view
+    made a new mesh, so nothing computed on it is kept for other views), and the ids of the
+    creases that are drawn."""
 
     mesh: Mesh
     corner_normals: object
     crease_edges: np.ndarray
     view_dependent: bool
+    drawn_creases: np.ndarray
 
 
 @dataclass
@@ -130,12 +135,17 @@ class Pipeline:
 
     @property
     def normal_splits(self) -> np.ndarray:
-        """Edges of the mesh the corner normals are not averaged across: creases, and the
+        """Edges of the mesh the corner normals are not averaged across: creases, edges sharper
+        than NORMAL_SPLIT that are not drawn (a scan's noise spike, a low-poly model's small
+        detail: averaged across a fold that sharp, corner normals point far from both faces and
+        interpolated contours scribble over faces that plainly face the eye or away), and the
         outline of a cut (its cap is flat, whatever the angle to the cut faces)."""
+        splits = np.union1d(self.crease_edges, np.flatnonzero(
+            self.mesh.edge_cos_dihedral < np.cos(np.radians(NORMAL_SPLIT))))
         if self.mesh.section is None:
-            return self.crease_edges
+            return splits
         from nprcli.mesh.section import section_edges
-        return np.union1d(self.crease_edges, section_edges(self.mesh))
+        return np.union1d(splits, section_edges(self.mesh))
 
     @stage
     def refined(self):
@@ -159,8 +169,10 @@ class Pipeline:
         mesh as loaded."""
         if self.refining:
             r = self.refined
-            return Surface(r.mesh, r.corner_normals, r.crease_edges, r.mesh is not self.mesh)
-        return Surface(self.mesh, self.corner_normals, self.crease_edges, False)
+            drawn = r.crease_edges[descends_from(r.mesh.edges[r.crease_edges], len(self.mesh.vertices),
+                                                 self.mesh.edges[self.crease_edges])]
+            return Surface(r.mesh, r.corner_normals, r.crease_edges, r.mesh is not self.mesh, drawn)
+        return Surface(self.mesh, self.corner_normals, self.normal_splits, False, self.crease_edges)
 
     @property
     def surface(self) -> Mesh:
@@ -172,7 +184,12 @@ class Pipeline:
 
     @property
     def surface_creases(self) -> np.ndarray:
+        """Edges of the working surface its normals are split across (see normal_splits)."""
         return self.working_surface.crease_edges
+
+    @property
+    def drawn_creases(self) -> np.ndarray:
+        return self.working_surface.drawn_creases
 
     @stage
     def crease_edges(self) -> np.ndarray:
@@ -229,13 +246,20 @@ class Pipeline:
         self.stats.count("edges_tested", found.edges_tested)
         return np.sort(found.edges)
 
-    @property
+    @cached_property
     def crease_silhouettes(self) -> np.ndarray:
-        """Silhouette edges along creases: where normals are split no smooth contour can run, so
-        these are the outline of faceted parts (and always occlude)."""
+        """Silhouette edges along the edges normals are split across: no smooth contour can run
+        there, so these are the outline of faceted parts (and always occlude)."""
         if "silhouettes" in self.__dict__ or self.features.silhouette_search == "random":
             return np.intersect1d(self.silhouettes, self.surface_creases, assume_unique=True)
         return ft.silhouette_edges(self.surface, self.camera, self.surface_creases)
+
+    @cached_property
+    def fold_silhouettes(self) -> np.ndarray:
+        """The crease silhouettes along split edges that are neither drawn creases nor a cut's
+        outline (line type ``fold``)."""
+        kept = np.union1d(self.drawn_creases, self.section_edges)
+        return np.setdiff1d(self.crease_silhouettes, kept, assume_unique=True)
 
     def _edge_ids(self, kind: str, drawn: bool) -> np.ndarray:
         if kind == "section":
@@ -243,12 +267,14 @@ class Pipeline:
         if kind == "boundary":
             return self.surface.boundary_edges
         if kind == "crease":
-            return self.surface_creases
+            return self.drawn_creases
+        if kind == "fold":
+            return self.fold_silhouettes
         if drawn and self.features.silhouette:
             return self.silhouettes
         if drawn and self.features.silhouette is False:
             return np.zeros(0, np.int64)
-        return self.crease_silhouettes
+        return np.setdiff1d(self.crease_silhouettes, self.fold_silhouettes, assume_unique=True)
 
     @stage
     def edge_features(self) -> ft.Segments:

@@ -29,6 +29,7 @@ from nprcli.stats import Stats
 from nprcli.style.plotting import pen_width_px, plot_layers
 from nprcli.style.schema import Dash, LineSet, Select, Style, style_hash
 from nprcli.style.shading import build_layers, drawn_depth_range, needed_data, point_attributes, selects
+from nprcli.visibility.stroke_joins import join_strokes
 
 
 @dataclass
@@ -334,6 +335,10 @@ def draw_view(req: RenderRequest, style: Style, mesh: Mesh, camera: Camera, stat
                      **req.methods)
     pipe = Pipeline(mesh, camera, feats, stats, caster, tracker=tracker)
     strokes = pipe.strokes
+    with stats.stage("joins"):   # pieces of one line drawn alike become one stroke
+        joined = join_strokes(strokes, lambda s: tuple(i for i, ls in enumerate(style.line_sets) if selects(ls, s)))
+    stats.count("strokes_joined", len(strokes) - len(joined))
+    strokes = joined
     seed = req.seed if req.seed is not None else (style.seed or 0)
     plotter = style.plotter.enabled
     with stats.stage("style"):

@@ -60,4 +60,5 @@ def test_cut_solid_matches_oracle(key, view, tmp_path):
     print(summary)
     assert result.oracle_length > 100
     assert result.precision >= THRESHOLD and result.recall >= THRESHOLD, summary
-    assert any(s["type"] == "section" and s["qi"] == 0 for s in doc["strokes"]) or view.name == "back"
+    assert any("section" in {s["type"], *(p["type"] for p in s.get("parts", []))} and s["qi"] == 0
+               for s in doc["strokes"]) or view.name == "back"   # a joined outline may be one part

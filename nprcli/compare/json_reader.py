@@ -24,6 +24,16 @@ def _closed(xy: np.ndarray) -> np.ndarray:
     return np.vstack([xy, xy[:1]]) if len(xy) > 2 and not np.array_equal(xy[0], xy[-1]) else xy
 
 
+def _typed_pieces(xy: np.ndarray, stroke: dict) -> list[tuple[str, np.ndarray]]:
+    """(type, polyline) pieces of a stroke: one, or one per entry of a joined stroke's
+    ``parts`` (each from its start point to the next one's, so the pieces meet)."""
+    parts = stroke.get("parts") or []
+    if not parts:
+        return [(str(stroke["type"]), xy)]
+    starts = [min(max(int(p["start"]), 0), len(xy) - 1) for p in parts] + [len(xy) - 1]
+    return [(str(p["type"]), xy[a:max(b, a) + 1]) for p, a, b in zip(parts, starts, starts[1:])]
+
+
 def read_json(data: bytes, name: str) -> DrawingLines:
     """The layers of an npr JSON document (bytes); NprError naming ``name`` if it is not one."""
     try:
@@ -43,11 +53,12 @@ def read_json(data: bytes, name: str) -> DrawingLines:
                 continue
             points = np.asarray(stroke["points"], np.float64).reshape(-1, 2)
             xy = _closed(points) if stroke.get("closed") else points
-            kind = str(stroke["type"])
+            pieces = _typed_pieces(xy, stroke)
             for st in sets:
                 layer = layers.setdefault(st["name"], LayerLines(st["name"]))
-                layer.polylines.append(xy)
-                layer.types.append(kind)
+                for kind, piece in pieces:
+                    layer.polylines.append(piece)
+                    layer.types.append(kind)
                 layer.colors.add(str(st["color"]))
                 widths.setdefault(st["name"], WidthMean()).add(points, st["width"])
         except (KeyError, TypeError, ValueError) as exc:

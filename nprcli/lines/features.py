@@ -14,7 +14,7 @@ from nprcli.lines.types import LINE_TYPES, TYPE_CODE  # noqa: F401  (the codes S
 from nprcli.mesh.corners import CornerNormals
 from nprcli.mesh.mesh import Mesh
 
-EDGE_TYPE_PRIORITY = ("section", "silhouette", "boundary", "crease")  # an edge in several goes to the first
+EDGE_TYPE_PRIORITY = ("section", "silhouette", "boundary", "crease", "fold")  # an edge in several goes to the first
 
 
 @dataclass

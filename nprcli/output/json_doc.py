@@ -26,6 +26,8 @@ def json_document(drawing) -> dict:
     for s, styled in zip(drawing.strokes, drawing.styled):
         item = {"type": s.kind, "qi": s.qi, "closed": s.closed, "object": s.obj,
                 "points": _r(s.xy), "depth": _r(s.depth, 6), "face": s.face.tolist()}
+        if s.parts:
+            item["parts"] = [{"type": kind, "start": int(start)} for start, kind in s.parts]
         if styled:
             sets = [{"name": st.line_set, "width": _r(st.width), "color": st.color} for st in styled]
             item.update({"line_set": sets[0]["name"], "width": sets[0]["width"], "color": sets[0]["color"],
@@ -57,7 +59,12 @@ def json_schema() -> dict:
         "depth": dict(numbers, description="per point: distance along the view direction"),
         "face": {"type": "array", "items": {"type": "integer"}, "description": "per point: mesh face"},
     }, "one stroke, visible or hidden, with per-point data",
-        optional={"line_set": {"type": "string", "description": "the first line set drawing it"},
+        optional={"parts": {"type": "array", "minItems": 2, "items": _object(
+                      {"type": {"enum": list(LINE_TYPES)}, "start": count},
+                      "from point ``start`` on (to the next part's start point) the line is of this type"),
+                      "description": "a stroke joined from lines of several types (its ``type`` is "
+                                     "the longest's), in order along it"},
+                  "line_set": {"type": "string", "description": "the first line set drawing it"},
                   "width": dict(numbers, description="the first line set's per-point width, px"),
                   "color": colour,
                   "line_sets": {"type": "array", "items": {"$ref": "#/$defs/line_set"}, "minItems": 1,

@@ -14,7 +14,9 @@ from nprcli.visibility.elementary import Elementary, Projected, point_on_piece
 class Stroke:
     """One drawable line. xy: (N, 2) pixels; depth: (N,); xyz: (N, 3) world; normal: (N, 3);
     face: (N,) carrying face of each point (of the piece it ends); obj: its object; object_name,
-    material, group: the names line sets select by (mesh/labels; '' = none)."""
+    material, group: the names line sets select by (mesh/labels; '' = none); parts: for a
+    stroke joined from several line types (visibility/stroke_joins), ((first point, type), ...)
+    where each type starts, else empty."""
 
     kind: str
     qi: int
@@ -28,6 +30,7 @@ class Stroke:
     object_name: str = ""
     material: str = ""
     group: str = ""
+    parts: tuple = ()
 
     def length(self) -> float:
         return float(np.hypot(*np.diff(self.xy, axis=0).T).sum()) if len(self.xy) > 1 else 0.0

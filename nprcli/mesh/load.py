@@ -1,9 +1,11 @@
 """Reading mesh files into plain arrays.
 
 OBJ and OFF are parsed here with numpy (``import trimesh`` alone costs ~0.5 s because it pulls
-in scipy, which is more than our whole bunny render budget); PLY, STL, GLB and GLTF go through
-trimesh, imported on first use. Every reader returns a list of :class:`RawObject`; scene files
-are flattened with their node transforms and each geometry stays a separate object.
+in scipy, which is more than our whole bunny render budget), PLY by ``ply_reader`` and GLB of
+plain triangle meshes by ``glb_reader`` (each giving what trimesh gives); STL, GLTF and the PLY
+and GLB files those two leave alone go through trimesh, imported on first use. Every reader
+returns a list of :class:`RawObject`; scene files are flattened with their node transforms and
+each geometry stays a separate object.
 """
 
 from __future__ import annotations
@@ -60,7 +62,9 @@ def load_objects(path: str | os.PathLike) -> list[RawObject]:
                 _check_stl(p, name)
             with warnings.catch_warnings(), np.errstate(all="ignore"):   # NaN or overflow: checked below
                 warnings.simplefilter("ignore")
-                objects = _read_trimesh(p)
+                objects = _read_ply(p) if ext == ".ply" else _read_glb(p) if ext == ".glb" else None
+                if objects is None:
+                    objects = _read_trimesh(p)
     except NprError:
         raise
     except UnicodeDecodeError:
@@ -206,6 +210,32 @@ def _read_off(p: Path) -> list[RawObject]:
     return [RawObject(p.stem, vertices, _fan(polys))]
 
 
+def _read_ply(p: Path) -> list[RawObject] | None:
+    """A PLY file read by our own reader, named as trimesh names it; None for one with texture
+    coordinates, which trimesh reads (see ``ply_reader``)."""
+    from nprcli.mesh.ply_reader import read_ply
+    arrays = read_ply(p)
+    return None if arrays is None else [RawObject(p.name, *arrays)]
+
+
+def _read_glb(p: Path) -> list[RawObject] | None:
+    """A GLB file of indexed triangle meshes read without trimesh, exactly as trimesh reads
+    it; None for anything else (see ``glb_reader``)."""
+    from nprcli.mesh.glb_reader import read_glb
+    meshes = read_glb(p)
+    if meshes is None:
+        return None
+    return [_placed(m.name, m.vertices, m.faces, m.transform, m.material) for m in meshes]
+
+
+def _placed(name: str, vertices: np.ndarray, faces: np.ndarray, transform: np.ndarray, material) -> RawObject:
+    """An object of a scene: its vertices (V, 3) moved by its node's transform (4, 4)."""
+    v = np.asarray(vertices, dtype=np.float64)
+    v = v @ transform[:3, :3].T + transform[:3, 3]
+    labels = {"material": (np.zeros(len(faces), np.int32), [str(material)])} if material else None
+    return RawObject(name, v, np.asarray(faces, dtype=np.int64), labels)
+
+
 def _quiet(logger: str) -> None:
     """Keep a library's log records (trimesh logs tracebacks of the readers it tries) off
     stderr, where the one error line goes, unless the application configures logging."""
@@ -227,9 +257,6 @@ def _read_trimesh(p: Path) -> list[RawObject]:
         faces = getattr(geom, "faces", None)
         if faces is None or len(faces) == 0:
             continue
-        v = np.asarray(geom.vertices, dtype=np.float64)
-        v = v @ transform[:3, :3].T + transform[:3, 3]
         material = getattr(getattr(getattr(geom, "visual", None), "material", None), "name", None)
-        labels = {"material": (np.zeros(len(faces), np.int32), [str(material)])} if material else None
-        result.append(RawObject(str(node), v, np.asarray(faces, dtype=np.int64), labels))
+        result.append(_placed(str(node), geom.vertices, faces, transform, material))
     return result

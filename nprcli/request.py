@@ -18,11 +18,12 @@ from nprcli.drawing import Drawing, StyledStroke, compose
 from nprcli.errors import NprError, excerpt, shorten
 from nprcli.fills.geometry import FillOutput
 from nprcli.lines.features import LINE_TYPES
-from nprcli.mesh.load import load_objects
 from nprcli.mesh.mesh import Mesh
 from nprcli.mesh.section import sectioned
+from nprcli.mesh.stdin import display_name, load_input
 from nprcli.output.atomic import OutputSet, check_destination, write_atomic
 from nprcli.output.formats import FORMATS, format_of  # noqa: F401  (callers of render name formats by path)
+from nprcli.output.piped import STDOUT, PipedOutputSet
 from nprcli.page import page_layout, paper_mm
 from nprcli.pipeline import Features, Pipeline
 from nprcli.stats import Stats
@@ -65,6 +66,7 @@ class RenderRequest:
     landscape: bool = False                    # page.landscape
     margin_mm: float | None = None             # page.margin_mm
     stats_path: str | None = None              # write the stats JSON here, in the same set as the outputs
+    input_format: str | None = None            # obj, ply...: the model's format when it is - (standard input)
 
 
 def build_fills(style: Style, pipe: Pipeline, seed: int, plotter: bool) -> FillOutput:
@@ -241,11 +243,15 @@ def is_sequence(req: RenderRequest) -> bool:
 def check_outputs(req: RenderRequest) -> None:
     """Every output (and the stats file) can be written and names a known format: checked
     before any work, so a run never fails on its last output after replacing the first."""
+    if is_sequence(req) and any(p == STDOUT for p, _ in req.outputs):
+        raise NprError("-: standard output takes one drawing, not a frame sequence")
     paths = [(frame_path(p, 0) if is_sequence(req) else p, fmt) for p, fmt in req.outputs]
     seen = set()
     for path, fmt in paths + ([(req.stats_path, "json")] if req.stats_path else []):
         if fmt not in FORMATS:
             raise NprError(f"{path}: unknown output format '{fmt}' (known: {', '.join(FORMATS)})")
+        if path == STDOUT:
+            continue
         key = os.path.normcase(os.path.abspath(path))
         if key in seen:
             raise NprError(f"{path}: the same output is given twice")
@@ -261,23 +267,26 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
     The outputs of the whole run (every frame of a sequence, and the stats file) are one set:
     they replace the old files together once all are written, so a failed or interrupted run
     leaves every old output as it was. With ``outputs`` given, the files are staged in it and
-    the caller commits (and may add files of its own first)."""
+    the caller commits (and may add files of its own first). An output ``-`` is standard
+    output, written after the files (it needs a PipedOutputSet)."""
     if outputs is None:
-        with OutputSet() as own:
+        with PipedOutputSet() as own:
             result = render(req, stats, mesh, own)
             own.commit()
         return result
     stats = stats or Stats()
+    if not isinstance(outputs, PipedOutputSet) and any(p == STDOUT for p, _ in req.outputs):
+        raise NprError("-: standard output is not one of this run's outputs")
     check_outputs(req)
     style = effective_style(req)
     check_line_types(style)
-    mesh = sectioned(load_model(req.model, stats, mesh), style.sections, stats)
+    mesh = sectioned(load_model(req.model, stats, mesh, req.input_format), style.sections, stats)
     layout = page_layout(style.page, req.size, req.camera.margin)
     width, height, margin = layout.width, layout.height, layout.margin
     try:
         cameras = frame_cameras(req, mesh, int(width), int(height), margin)
     except ValueError as exc:
-        raise NprError(f"{req.model}: bad camera ({exc})") from None
+        raise NprError(f"{display_name(req.model)}: bad camera ({exc})") from None
     sequence = len(cameras) > 1 or is_sequence(req)
     caster = tracker = None
     json_out = any(fmt == "json" for _, fmt in req.outputs)   # JSON lists every stroke, hidden too
@@ -298,14 +307,15 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
     return stats.as_dict()
 
 
-def load_model(path: str, stats: Stats, mesh: Mesh | None = None) -> Mesh:
-    """The cleaned mesh of a model file (or ``mesh`` when given), with at least one face."""
+def load_model(path: str, stats: Stats, mesh: Mesh | None = None, input_format: str | None = None) -> Mesh:
+    """The cleaned mesh of a model file, or of standard input in ``input_format`` when
+    ``path`` is ``-`` (or ``mesh`` when given), with at least one face."""
     if mesh is None:
         with stats.stage("load"):
-            mesh = Mesh.from_objects(load_objects(path))
+            mesh = Mesh.from_objects(load_input(path, input_format))
     if len(mesh.faces) == 0:
         r = mesh.report
-        raise NprError(f"{path}: no usable faces ({r.degenerate_dropped} degenerate, "
+        raise NprError(f"{display_name(path)}: no usable faces ({r.degenerate_dropped} degenerate, "
                        f"{r.near_degenerate_dropped} near-degenerate and "
                        f"{r.duplicate_faces_dropped} duplicate faces dropped)")
     stats.count("faces", len(mesh.faces))
@@ -352,7 +362,7 @@ def draw_view(req: RenderRequest, style: Style, mesh: Mesh, camera: Camera, stat
         layers = compose(fills.layers, line_layers, fills)
     stats.count("marks", sum(len(layer.marks) for layer in layers))
     pen_px = pen_width_px(style) if plotter else None
-    meta = {"generator": f"npr {__version__}", "model": Path(req.model).name, "style": style.name,
+    meta = {"generator": f"npr {__version__}", "model": Path(display_name(req.model)).name, "style": style.name,
             "style_hash": style_hash(style), "seed": seed}
     drawing = Drawing(width, height, style.page.dpi, style.page.background, layers, strokes, styled, fills,
                       meta, camera, pen_px, stats.as_dict(), paper_size(req, style, width, height))

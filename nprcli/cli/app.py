@@ -6,23 +6,45 @@ import json
 
 import click
 
-from nprcli.cli.options import ReportingGroup, floats as _floats, lines as _lines, paper as _paper, size as _size
+from nprcli.cli.options import (
+    ReportingGroup,
+    check_stdin,
+    floats as _floats,
+    lines as _lines,
+    output_formats,
+    paper as _paper,
+    quiet_warnings,
+    size as _size,
+    verbosity,
+    verbosity_options,
+)
 from nprcli.cli.sheet import planes as _planes, sheet
 from nprcli.errors import NprError
+
+INPUT_FORMATS = ("obj", "off", "ply", "stl", "glb", "gltf")   # nprcli.mesh.stdin.INPUT_FORMATS, without its imports
 
 
 @click.group(cls=ReportingGroup)
 @click.version_option(package_name="npr")
-def main():
-    """npr turns 3D triangle meshes into line drawings: SVG, PNG and JSON."""
+@verbosity_options
+def main(verbose, quiet):
+    """npr turns 3D triangle meshes into line drawings: SVG, PNG and JSON.
+
+    A MODEL of - is read from standard input (with --input-format), an output -o - goes to
+    standard output (with --format)."""
+    ctx = click.get_current_context()
+    ctx.with_resource(quiet_warnings(verbosity(ctx)))
 
 
 @main.command()
 @click.argument("model")
 @click.option("-o", "--output", "outputs", multiple=True, required=True,
-              help="Output file (.svg, .png, .json); repeat to write several from one render.")
+              help="Output file (.svg, .png, .json), or - for standard output (with --format); repeat to write "
+                   "several from one render.")
 @click.option("--format", "fmt", type=click.Choice(["svg", "png", "json"]),
-              help="Output format (default: from the extension).")
+              help="Output format of -o - and of names without a known extension (default: from the extension).")
+@click.option("--input-format", type=click.Choice(INPUT_FORMATS, case_sensitive=False), default=None,
+              help="Format of the model when MODEL is - (read from standard input).")
 @click.option("--style", default=None, help="Bundled style name or a style YAML file (see 'npr style list').")
 @click.option("--seed", type=click.IntRange(min=0), default=None, help="Random seed for jitter (default 0).")
 @click.option("--view", callback=_floats(2),
@@ -71,10 +93,12 @@ def main():
                    "sections).")
 @click.option("--stats", "stats_dest", default=None,
               help="Write stage times and counts as JSON to PATH, or - for stdout.")
-def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, size, margin,
+@verbosity_options
+def render(model, outputs, fmt, input_format, style, seed, view, eye, target, up, fov, ortho, size, margin,
            lines, hidden, tolerance, method, image_edges, visibility, silhouette_search, fraction,
-           frames, orbit, camera_path, sections, stats_dest, paper, landscape, margin_mm, plotter):
-    """Render MODEL (OBJ, OFF, PLY, STL, GLB, GLTF) to a line drawing.
+           frames, orbit, camera_path, sections, stats_dest, paper, landscape, margin_mm, plotter,
+           verbose, quiet):
+    """Render MODEL (OBJ, OFF, PLY, STL, GLB, GLTF; - reads standard input) to a line drawing.
 
     Line types: contour (smooth contours interpolated inside triangles), silhouette (mesh edges
     between front and back faces; automatic: only along creases), boundary (open edges), crease
@@ -82,11 +106,13 @@ def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, 
     curves are split at 2D intersections and cusps and each piece gets its quantitative
     invisibility (qi) from one Embree ray. JSON lists every stroke with its qi.
     """
-    from nprcli.request import CameraSpec, RenderRequest, format_of, render as run, write_stats
+    from nprcli.request import CameraSpec, RenderRequest, render as run, write_stats
     from nprcli.style.schema import load_style
 
+    level = verbosity(click.get_current_context())
+    check_stdin(model, input_format)
+    outs = output_formats(outputs, fmt, stats_dest=stats_dest)
     st = load_style(style)
-    outs = [(o, format_of(o, fmt)) for o in outputs]
     cam = CameraSpec(view=view, eye=eye, target=target, up=up, fov=fov, ortho=ortho, margin=margin)
     if target is not None and eye is None and view is None:
         cam.view = None
@@ -104,24 +130,50 @@ def render(model, outputs, fmt, style, seed, view, eye, target, up, fov, ortho, 
         raise NprError("--margin and --margin-mm both set the margin: give one")
     req.plotter, req.paper, req.landscape, req.margin_mm = plotter, paper, landscape, margin_mm
     req.sections = list(sections) or None
-    stats = run(req)
+    req.input_format = input_format.lower() if input_format else None
+    stats = _run_reported(run, req, level)
     if stats_dest == "-":
         write_stats(stats_dest, stats)
+
+
+def _run_reported(run, req, level: str) -> dict:
+    """``run(req, stats)`` with the stages reported on stderr as ``level`` asks: verbose, each
+    stage as it finishes; on a terminal and not quiet, the progress line of a long render."""
+    import sys
+    import time
+    from pathlib import Path
+
+    from nprcli.mesh.stdin import display_name
+    from nprcli.progress import ReportingStats, StageReporter, progress_delay
+
+    t0 = time.perf_counter()
+    reporter = StageReporter(sys.stderr, verbose=level == "verbose", progress=level != "quiet",
+                             label=f"{Path(display_name(req.model)).name}: ", delay=progress_delay())
+    with quiet_warnings(level), reporter:
+        stats = run(req, ReportingStats(reporter))
+        if level == "verbose":
+            paths = [p for p, _ in req.outputs] + ([req.stats_path] if req.stats_path else [])
+            wrote = ", ".join("standard output" if p == "-" else p for p in paths)
+            reporter.message(f"npr: wrote {wrote} in {time.perf_counter() - t0:.3f} s")
+    return stats
 
 
 @main.command()
 @click.argument("model")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
-def info(model, as_json):
-    """Print what was loaded from MODEL: objects, faces, topology, cleaning."""
-    from nprcli.mesh.load import load_objects
+@click.option("--input-format", type=click.Choice(INPUT_FORMATS, case_sensitive=False), default=None,
+              help="Format of the model when MODEL is - (read from standard input).")
+def info(model, as_json, input_format):
+    """Print what was loaded from MODEL (- reads standard input): objects, faces, topology, cleaning."""
     from nprcli.mesh.mesh import Mesh
+    from nprcli.mesh.stdin import display_name, load_input
 
-    objects = load_objects(model)
+    check_stdin(model, input_format)
+    objects = load_input(model, input_format.lower() if input_format else None)
     mesh = Mesh.from_objects(objects)
     r = mesh.report
     data = {
-        "file": model,
+        "file": display_name(model),
         "objects": [{"name": o.name, "faces": int((mesh.face_object == i).sum())} for i, o in enumerate(objects)],
         **_label_counts(mesh),
         "faces": int(len(mesh.faces)),

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import click
 
-from nprcli.cli.options import ReportingCommand, format_of
+from nprcli.cli.options import ReportingCommand, output_formats, quiet_warnings, verbosity, verbosity_options
 from nprcli.errors import NprError, shorten
 
 FORMATS = ("png", "svg", "json")
@@ -114,10 +114,11 @@ def edges_png(edge_img, invert: bool) -> bytes:
 
 def run_edges(image: str, outputs: list[tuple[str, str]], threshold: float, sigma: float,
               invert: bool = False, min_points: int = 3) -> dict:
-    """Detect, trace and write every output atomically. Returns counts."""
+    """Detect, trace and write every output, as one set (an output ``-`` is standard output).
+    Returns counts."""
     from nprcli import __version__
     from nprcli.lines.image_edges import detect_edges
-    from nprcli.output.atomic import write_atomic
+    from nprcli.output.piped import PipedOutputSet
 
     arr = load_image(image)
     if arr.ndim < 2 or arr.shape[0] < 2 or arr.shape[1] < 2:
@@ -126,22 +127,26 @@ def run_edges(image: str, outputs: list[tuple[str, str]], threshold: float, sigm
     h, w = edge_img.shape
     meta = {"generator": f"npr {__version__}", "image": Path(image).name, "threshold": threshold,
             "sigma": sigma}
-    for path, fmt in outputs:
-        if fmt == "png":
-            data = edges_png(edge_img, invert)
-        elif fmt == "svg":
-            data = edges_svg(lines, w, h).encode()
-        else:
-            data = edges_json(lines, w, h, meta).encode()
-        write_atomic(path, data)
+    with PipedOutputSet() as out:
+        for path, fmt in outputs:
+            if fmt == "png":
+                data = edges_png(edge_img, invert)
+            elif fmt == "svg":
+                data = edges_svg(lines, w, h).encode()
+            else:
+                data = edges_json(lines, w, h, meta).encode()
+            out.add(path, data)
+        out.commit()
     return {"edge_pixels": int((edge_img > 0).sum()), "polylines": len(lines)}
 
 
 @click.command("edges", cls=_Command)
 @click.argument("image")
 @click.option("-o", "--output", "outputs", multiple=True, required=True,
-              help="Output file (.png edge image, .svg or .json polylines); repeat for several.")
-@click.option("--format", "fmt", type=click.Choice(FORMATS), help="Output format (default: from the extension).")
+              help="Output file (.png edge image, .svg or .json polylines), or - for standard output (with "
+                   "--format); repeat for several.")
+@click.option("--format", "fmt", type=click.Choice(FORMATS),
+              help="Output format of -o - and of names without a known extension (default: from the extension).")
 @click.option("--threshold", type=click.FloatRange(min=0, min_open=True), default=0.1, show_default=True,
               help="Gradient magnitude (intensity step, 0..1) that makes an edge.")
 @click.option("--sigma", type=click.FloatRange(min=0), default=1.0, show_default=True,
@@ -149,11 +154,21 @@ def run_edges(image: str, outputs: list[tuple[str, str]], threshold: float, sigm
 @click.option("--invert", is_flag=True, help="PNG: black edges on white instead of white on black.")
 @click.option("--min-points", type=click.IntRange(min=2), default=3, show_default=True,
               help="Drop traced polylines of fewer edge pixels.")
-def edges(image, outputs, fmt, threshold, sigma, invert, min_points):
+@verbosity_options
+def edges(image, outputs, fmt, threshold, sigma, invert, min_points, verbose, quiet):
     """Detect edges in IMAGE (PNG, JPEG, ...): Sobel gradient + threshold, thinned by
     non-maximum suppression and traced into sub-pixel polylines (y down, pixel centres at +0.5)."""
-    outs = [(o, format_of(o, fmt, FORMATS)) for o in outputs]
-    run_edges(image, outs, threshold, sigma, invert, min_points)
+    import time
+
+    level = verbosity(click.get_current_context())
+    outs = output_formats(outputs, fmt, FORMATS)
+    t0 = time.perf_counter()
+    with quiet_warnings(level):
+        counts = run_edges(image, outs, threshold, sigma, invert, min_points)
+    if level == "verbose":
+        wrote = ", ".join("standard output" if p == "-" else p for p, _ in outs)
+        click.echo(f"npr: {counts['edge_pixels']} edge pixels, {counts['polylines']} polylines; wrote {wrote} "
+                   f"in {time.perf_counter() - t0:.3f} s", err=True)
 
 
 if __name__ == "__main__":

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
+import warnings
+from pathlib import Path
 
 import click
 
 from nprcli.errors import NprError
-from nprcli.output.formats import format_of  # noqa: F401  (the commands name formats by path)
+from nprcli.output.formats import FORMATS, format_of  # noqa: F401  (the commands name formats by path)
+from nprcli.output.piped import STDOUT
 
 
 def floats(n: int):
@@ -131,3 +135,88 @@ class ReportingCommand(OneLineUsageErrors, click.Command):
 class ReportingGroup(OneLineUsageErrors, click.Group):
     def invoke(self, ctx):
         return run_reporting_errors(lambda: super(ReportingGroup, self).invoke(ctx))
+
+
+# --- verbosity: -v/--verbose and -q/--quiet, on the ``npr`` group and on the commands ----------
+
+def verbosity_options(f):
+    """Add -v/--verbose and -q/--quiet to a command (or the group)."""
+    f = click.option("-q", "--quiet", is_flag=True, help="Only errors on stderr: no warnings, no progress line.")(f)
+    return click.option("-v", "--verbose", is_flag=True,
+                        help="Say on stderr what runs: each stage and its time as it finishes.")(f)
+
+
+def verbosity(ctx: click.Context) -> str:
+    """"quiet", "normal" or "verbose": a command's own -q/-v, else the group's (``npr -q
+    render ...``); -q with -v is a usage error."""
+    level = "normal"
+    for c in reversed(list(_chain(ctx))):   # the root first: the innermost says last
+        v, q = bool(c.params.get("verbose")), bool(c.params.get("quiet"))
+        if v and q:
+            raise click.UsageError("-v/--verbose and -q/--quiet contradict each other: give one", ctx=c)
+        if v or q:
+            level = "verbose" if v else "quiet"
+    return level
+
+
+def _chain(ctx: click.Context):
+    while ctx is not None:
+        yield ctx
+        ctx = ctx.parent
+
+
+@contextlib.contextmanager
+def quiet_warnings(level: str):
+    """With -q, Python warnings are not printed."""
+    with warnings.catch_warnings():
+        if level == "quiet":
+            warnings.simplefilter("ignore")
+        yield
+
+
+# --- standard output and input: -o - and MODEL - ----------------------------------------------
+
+def output_formats(outputs, fmt: str | None, formats=FORMATS, stats_dest: str | None = None) -> list[tuple[str, str]]:
+    """(path, format) of every -o. ``-`` is standard output, at most once, and its format is
+    --format (required then); the other outputs keep the format their extension names (a name
+    without a known one takes --format). Without ``-``, --format must agree with every known
+    extension (:func:`format_of`)."""
+    piped = [o for o in outputs if o == STDOUT]
+    if not piped:
+        return [(o, format_of(o, fmt, formats)) for o in outputs]
+    if len(piped) > 1:
+        raise click.BadParameter("standard output (-) can take one drawing: give -o - once", param_hint="-o")
+    if not fmt:
+        raise click.UsageError(f"-o - writes to standard output: name its format with --format "
+                               f"({', '.join(formats)})")
+    if stats_dest == STDOUT:
+        raise click.UsageError("-o - and --stats - both write to standard output: give --stats a file")
+    if fmt == "png" and _is_terminal(sys.stdout):
+        raise click.UsageError("-o - --format png: standard output is a terminal (pipe or redirect it)")
+    out = []
+    for o in outputs:
+        known = Path(o).suffix.lower().lstrip(".") in formats
+        out.append((o, fmt if o == STDOUT else format_of(o, None if known else fmt, formats)))
+    return out
+
+
+def check_stdin(model: str, input_format: str | None) -> None:
+    """MODEL ``-`` needs --input-format, and --input-format needs MODEL ``-``; standard input must
+    not be a terminal (nothing would be piped in)."""
+    from nprcli.mesh.stdin import STDIN
+    if model != STDIN:
+        if input_format:
+            raise click.UsageError("--input-format names the format of MODEL - (standard input); "
+                                   f"'{model}' has its own extension")
+        return
+    if not input_format:
+        raise click.UsageError("MODEL - reads the model from standard input: name its format with --input-format")
+    if _is_terminal(sys.stdin):
+        raise click.UsageError("MODEL -: standard input is a terminal (pipe a model in)")
+
+
+def _is_terminal(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False

@@ -5,10 +5,12 @@ the disks of radius ``width/2`` swept along the polyline (round joins; round,
 butt or square caps at the two ends of an open stroke).
 
 :func:`stroke_polygons` returns that region as a list of *simple* polygons
-whose union is the stroke.  Overlap between polygons is intentional and
-harmless: SVG draws them as one ``<path fill-rule="nonzero">`` (all polygons
-have the same orientation, so overlaps add up instead of cancelling) and the
-PNG rasterizer fills every polygon separately into the same mask.
+whose union is the stroke; :func:`stroke_outlines` builds them for many
+strokes in one pass (stroke_polygons is it on a single stroke).  Overlap
+between polygons is intentional and harmless: SVG draws them as one
+``<path fill-rule="nonzero">`` (all polygons have the same orientation, so
+overlaps add up instead of cancelling) and the PNG rasterizer fills every
+polygon separately into the same mask.
 
 Construction
 ------------
@@ -65,30 +67,6 @@ def _arc_npts(radius: np.ndarray, sweep: np.ndarray, tol: float) -> np.ndarray:
     return np.where((radius > 0) & (np.abs(sweep) > _TINY_ANGLE), n, 1)
 
 
-def _prepare(points, widths, closed):
-    P = np.asarray(points, dtype=np.float64)
-    if P.size == 0:
-        return np.zeros((0, 2)), np.zeros(0)
-    P = P.reshape(-1, 2)
-    W = np.asarray(widths, dtype=np.float64)
-    W = np.broadcast_to(W.reshape(-1) if W.ndim else W, (len(P),)).astype(np.float64)
-    W = np.where(np.isfinite(W), np.maximum(W, 0.0), 0.0)
-    ok = np.isfinite(P).all(axis=1)
-    if not ok.all():
-        P, W = P[ok], W[ok]
-    if len(P) == 0:
-        return P, W
-    # remove consecutive duplicates, keeping the widest disk of each group
-    step = np.hypot(*np.diff(P, axis=0).T)
-    starts = np.flatnonzero(np.r_[True, step > _EPS])
-    W = np.maximum.reduceat(W, starts)
-    P = P[starts]
-    if closed and len(P) > 1 and math.hypot(*(P[-1] - P[0])) <= _EPS:
-        W[0] = max(W[0], W[-1])
-        P, W = P[:-1], W[:-1]
-    return P, W
-
-
 def _single_disk(center, r, cap, tol):
     if r <= 0 or cap == "butt":
         return []
@@ -122,245 +100,8 @@ def stroke_polygons(
     simple, and has negative shoelace area (counter-clockwise on screen in a
     y-down frame).  Zero-width strokes give an empty list.
     """
-    if cap not in CAPS:
-        raise ValueError(f"cap must be one of {CAPS}, got {cap!r}")
-    tol = float(tolerance)
-    if not (tol > 0 and math.isfinite(tol)):
-        raise ValueError("tolerance must be a positive finite number")
-
-    P, W = _prepare(points, widths, closed)
-    if len(P) == 0 or not (W.max() > 0):
-        return []
-    R = 0.5 * W
-    if len(P) == 1:
-        return _single_disk(P[0], float(R[0]), cap, tol)
-    if closed:
-        P = np.vstack([P, P[:1]])
-        R = np.append(R, R[0])
-
-    nseg = len(P) - 1
-    nv = nseg + 1
-    D = np.diff(P, axis=0)
-    d = np.hypot(D[:, 0], D[:, 1])
-    U = D / d[:, None]
-    Nn = np.column_stack([-U[:, 1], U[:, 0]])
-    r0, r1 = R[:-1], R[1:]
-    a = (r0 - r1) / d
-    contained = np.abs(a) >= 1.0 - 1e-12
-    ac = np.clip(a, -1.0 + 1e-12, 1.0 - 1e-12)
-    b = np.sqrt(1.0 - ac * ac)
-    mL = ac[:, None] * U + b[:, None] * Nn
-    mR = ac[:, None] * U - b[:, None] * Nn
-    angL = np.arctan2(mL[:, 1], mL[:, 0])
-    angR = np.arctan2(mR[:, 1], mR[:, 0])
-    ink = np.maximum(r0, r1) > 0
-    bad = contained | (np.abs(a) > _MAX_TAPER) | ~ink
-
-    # ---- joints (vertex arrays of length nv; ends are always breaks) ----
-    brk = np.ones(nv, dtype=bool)
-    dL = np.zeros(nv)
-    dR = np.zeros(nv)
-    XL = np.zeros((nv, 2))
-    XR = np.zeros((nv, 2))
-    t1L = np.zeros(nv)
-    t2L = np.zeros(nv)
-    t1R = np.zeros(nv)
-    t2R = np.zeros(nv)
-    if nseg > 1:
-        j = np.arange(1, nseg)
-        u0, u1 = U[:-1], U[1:]
-        theta = np.arctan2(u0[:, 0] * u1[:, 1] - u0[:, 1] * u1[:, 0],
-                           (u0 * u1).sum(axis=1))
-        jb = (np.abs(theta) > _MAX_JOINT_TURN) | (R[j] <= _EPS) | bad[:-1] | bad[1:]
-        dL[j] = _wrap(angL[1:] - angL[:-1])
-        dR[j] = _wrap(angR[:-1] - angR[1:])
-        Pj = P[j]
-        Rj = R[j][:, None]
-        for m, dd, X, t1, t2 in ((mL, dL, XL, t1L, t2L), (mR, dR, XR, t1R, t2R)):
-            A = P[:-1] + r0[:, None] * m  # offset segment starts
-            B = P[1:] + r1[:, None] * m  # offset segment ends
-            e1 = A[:-1] - B[:-1]
-            e2 = B[1:] - A[1:]
-            w = A[1:] - B[:-1]
-            den = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                tt1 = (w[:, 0] * e2[:, 1] - w[:, 1] * e2[:, 0]) / den
-                tt2 = (w[:, 0] * e1[:, 1] - w[:, 1] * e1[:, 0]) / den
-            concave = dd[j] > _TINY_ANGLE
-            okx = np.isfinite(tt1) & np.isfinite(tt2) & (tt1 >= 0) & (tt1 <= 1) & (tt2 >= 0) & (tt2 <= 1)
-            jb |= concave & ~okx
-            use = concave & okx & ~jb
-            tt1 = np.where(use, tt1, 0.0)
-            X[j] = np.where(use[:, None], B[:-1] + tt1[:, None] * e1, Pj + Rj * m[:-1])
-            t1[j] = tt1
-            t2[j] = np.where(use, tt2, 0.0)
-        brk[j] = jb
-        for t1, t2 in ((t1L, t2L), (t1R, t2R)):
-            t1[brk] = 0.0
-            t2[brk] = 0.0
-        # inner retractions from both ends of a segment must not overlap
-        viol = (t2L[:-1] + t1L[1:] > 1.0) | (t2R[:-1] + t1R[1:] > 1.0)
-        brk[:-1] |= viol
-        brk[1:] |= viol
-        # total turning budget per run
-        turn = np.where(brk, 0.0, np.maximum(np.abs(dL), np.abs(dR)))
-        cum = np.cumsum(turn)
-        rs = np.maximum.accumulate(np.where(brk, np.arange(nv), 0))
-        bucket = np.floor((cum - cum[rs]) / _RUN_TURN_BUDGET)
-        brk[1:] |= bucket[1:] != bucket[:-1]
-        brk[0] = brk[-1] = True
-
-    # ---- runs ----
-    bv = np.flatnonzero(brk)
-    s_k = bv[:-1]
-    e_k = bv[1:]
-    keep = ink[s_k]  # runs of >1 segment always have ink; drop empty segments
-    s_k, e_k = s_k[keep], e_k[keep]
-    K = len(s_k)
-    if K == 0:
-        return []
-    m_k = e_k - s_k
-    single_contained = (m_k == 1) & contained[s_k]
-
-    # ---- cap items: (K, 3) each ----
-    def caps(vert, seg, is_end, ctype):
-        cx = np.zeros((K, 3))
-        cy = np.zeros((K, 3))
-        rad = np.zeros((K, 3))
-        a0 = np.zeros((K, 3))
-        sw = np.zeros((K, 3))
-        npts = np.zeros((K, 3), dtype=np.int64)
-        pc = P[vert]
-        rv = R[vert]
-        cx[:] = pc[:, :1]
-        cy[:] = pc[:, 1:]
-        aseg = ac[seg]
-        sgn = 1.0 if is_end else -1.0
-        # round
-        rnd = ctype == 0
-        rad[rnd, 0] = rv[rnd]
-        a0[rnd, 0] = (angL if is_end else angR)[seg][rnd]
-        sw[rnd, 0] = -2.0 * np.arccos(sgn * aseg[rnd])
-        npts[rnd, 0] = -1  # computed from the arc
-        # butt / square: cut at the chord between the two tangent points
-        # (perpendicular to the segment, through P + r*a*u); square extends
-        # that cut by r along the segment direction.
-        flat = ~rnd
-        if flat.any():
-            rf = rv[flat][:, None]
-            ml = (mL if is_end else mR)[seg][flat]
-            mr = (mR if is_end else mL)[seg][flat]
-            cx[flat, 0] += rf[:, 0] * ml[:, 0]
-            cy[flat, 0] += rf[:, 0] * ml[:, 1]
-            cx[flat, 2] += rf[:, 0] * mr[:, 0]
-            cy[flat, 2] += rf[:, 0] * mr[:, 1]
-            npts[flat, 0] = 1
-            npts[flat, 2] = 1
-            sq = ctype == 2
-            if sq.any():
-                uu = sgn * U[seg][sq]
-                rq = rv[sq]
-                bq = b[seg][sq]
-                cx[sq, 1] += rq * aseg[sq] * U[seg][sq, 0]
-                cy[sq, 1] += rq * aseg[sq] * U[seg][sq, 1]
-                rad[sq, 1] = rq * np.sqrt(1.0 + bq * bq)
-                half = np.arctan2(bq, 1.0)
-                a0[sq, 1] = np.arctan2(uu[:, 1], uu[:, 0]) + half
-                sw[sq, 1] = -2.0 * half
-                npts[sq, 1] = 2
-        return cx, cy, rad, a0, sw, npts
-
-    cmap = {"round": 0, "butt": 1, "square": 2}[cap]
-    end_t = np.where((e_k == nseg) & (not closed), cmap, 0)
-    start_t = np.where((s_k == 0) & (not closed), cmap, 0)
-    E = caps(e_k, e_k - 1, True, end_t)
-    S = caps(s_k, s_k, False, start_t)
-    if single_contained.any():
-        sc = single_contained
-        big = np.where(R[s_k] >= R[e_k], s_k, e_k)[sc]
-        for arr in E + S:
-            arr[sc] = 0
-        E[0][sc, 0] = P[big, 0]
-        E[1][sc, 0] = P[big, 1]
-        E[2][sc, 0] = R[big]
-        E[4][sc, 0] = -2.0 * np.pi
-        E[5][sc, 0] = -1
-
-    # ---- assemble items in polygon order ----
-    cnt = 2 * m_k + 4
-    T = int(cnt.sum())
-    rid = np.repeat(np.arange(K), cnt)
-    item_off = np.cumsum(cnt) - cnt
-    p = np.arange(T) - item_off[rid]
-    m = m_k[rid]
-    s = s_k[rid]
-    e = e_k[rid]
-    cx = np.empty(T)
-    cy = np.empty(T)
-    rad = np.zeros(T)
-    a0 = np.zeros(T)
-    sw = np.zeros(T)
-    npts = np.full(T, -1, dtype=np.int64)
-
-    isL = p < m - 1
-    if isL.any():
-        v = (s + 1 + p)[isL]
-        cvx = dL[v] <= _TINY_ANGLE
-        cx[isL] = np.where(cvx, P[v, 0], XL[v, 0])
-        cy[isL] = np.where(cvx, P[v, 1], XL[v, 1])
-        rad[isL] = np.where(cvx, R[v], 0.0)
-        a0[isL] = angL[v - 1]
-        sw[isL] = np.where(cvx, dL[v], 0.0)
-    isR = (p >= m + 2) & (p <= 2 * m)
-    if isR.any():
-        v = (e - 1 - (p - m - 2))[isR]
-        cvx = dR[v] <= _TINY_ANGLE
-        cx[isR] = np.where(cvx, P[v, 0], XR[v, 0])
-        cy[isR] = np.where(cvx, P[v, 1], XR[v, 1])
-        rad[isR] = np.where(cvx, R[v], 0.0)
-        a0[isR] = angR[v]
-        sw[isR] = np.where(cvx, dR[v], 0.0)
-    for mask, kk, CC in (((p >= m - 1) & (p <= m + 1), p - (m - 1), E),
-                         (p >= 2 * m + 1, p - (2 * m + 1), S)):
-        r_ = rid[mask]
-        k_ = kk[mask]
-        cx[mask] = CC[0][r_, k_]
-        cy[mask] = CC[1][r_, k_]
-        rad[mask] = CC[2][r_, k_]
-        a0[mask] = CC[3][r_, k_]
-        sw[mask] = CC[4][r_, k_]
-        npts[mask] = CC[5][r_, k_]
-
-    auto = npts < 0
-    npts[auto] = _arc_npts(rad[auto], sw[auto], tol)
-
-    # ---- points ----
-    total = int(npts.sum())
-    it = np.repeat(np.arange(T), npts)
-    pt_off = np.cumsum(npts) - npts
-    local = np.arange(total) - pt_off[it]
-    frac = local / np.maximum(npts[it] - 1, 1)
-    ang = a0[it] + sw[it] * frac
-    rr = rad[it]
-    xy = np.column_stack([cx[it] + rr * np.cos(ang), cy[it] + rr * np.sin(ang)])
-
-    # ---- split into polygons, removing (cyclically) repeated points ----
-    per_run = np.add.reduceat(npts, item_off)
-    poly = np.repeat(np.arange(K), per_run)
-    first = np.cumsum(per_run) - per_run
-    last = first + per_run - 1
-    dup = np.zeros(total, dtype=bool)
-    step = np.hypot(*np.diff(xy, axis=0).T) <= _EPS
-    dup[1:] = step & (poly[1:] == poly[:-1])
-    # closing point equal to the first one
-    wrap_dup = np.hypot(*(xy[last] - xy[first]).T) <= _EPS
-    dup[last[wrap_dup & (per_run > 1)]] = True
-    xy = xy[~dup]
-    counts = np.bincount(poly[~dup], minlength=K)
-    ends = np.cumsum(counts)
-    starts = ends - counts
-    good = counts >= 3
-    return [xy[i:k] for i, k in zip(starts[good].tolist(), ends[good].tolist())]
+    xy, starts, counts, _ = stroke_outlines([(points, widths, closed, cap)], tolerance)
+    return [xy[i:i + n] for i, n in zip(starts.tolist(), counts.tolist())]
 
 
 def stroke_outlines(strokes, tolerance: float = 0.1):
@@ -368,9 +109,10 @@ def stroke_outlines(strokes, tolerance: float = 0.1):
 
     ``strokes``: a sequence of (points, widths, closed, cap). Returns (xy (M, 2), starts (K,),
     counts (K,), owner (K,)): polygon k is ``xy[starts[k]:starts[k] + counts[k]]`` and belongs
-    to stroke ``owner[k]``; each stroke's polygons are the ones stroke_polygons gives (up to
-    rounding), in its order, strokes in turn. One pass of numpy over all strokes: for many
-    short strokes (hatching, pencil strokes) it costs a fraction of one call per stroke.
+    to stroke ``owner[k]``, strokes in turn, each stroke's in the order stroke_polygons (this
+    function on that stroke alone) gives them; equal to those up to rounding, as the runs'
+    turning budget is summed over the whole batch. One pass of numpy over all strokes: for
+    many short strokes (hatching, pencil strokes) it costs a fraction of one call per stroke.
     """
     tol = float(tolerance)
     if not (tol > 0 and math.isfinite(tol)):
@@ -396,7 +138,7 @@ def stroke_outlines(strokes, tolerance: float = 0.1):
     P = np.concatenate(pts)
     W = np.concatenate(wds).astype(np.float64)
     sid = np.repeat(np.arange(n_in), lens)
-    # ---- _prepare, for all strokes ----
+    # ---- clean up: drop non-finite points, merge repeated ones (widest disk kept) ----
     W = np.where(np.isfinite(W), np.maximum(W, 0.0), 0.0)
     ok = np.isfinite(P).all(axis=1)
     if not ok.all():
@@ -453,7 +195,7 @@ def stroke_outlines(strokes, tolerance: float = 0.1):
 
 
 def _outlines_main(P0, R0, first, n, owner, closed, capc, tol):
-    """stroke_polygons' construction for strokes of >= 2 points, in one pass: stroke i is
+    """The construction (module docstring) for strokes of >= 2 points, in one pass: stroke i is
     P0[first[i]:first[i] + n[i]] (radii R0), its vertex arrays packed one stroke after the
     other with the first point repeated at the end of a closed stroke."""
     nv_k = n + closed.astype(np.int64)

@@ -348,6 +348,8 @@ def draw_view(req: RenderRequest, style: Style, mesh: Mesh, camera: Camera, stat
     with stats.stage("joins"):   # pieces of one line drawn alike become one stroke
         joined = join_strokes(strokes, lambda s: tuple(i for i, ls in enumerate(style.line_sets) if selects(ls, s)))
     stats.count("strokes_joined", len(strokes) - len(joined))
+    stats.count("strokes", len(joined) - len(strokes))   # strokes, strokes_hidden: as drawn, joined
+    stats.count("strokes_hidden", sum(s.qi > 0 for s in joined) - sum(s.qi > 0 for s in strokes))
     strokes = joined
     seed = req.seed if req.seed is not None else (style.seed or 0)
     plotter = style.plotter.enabled

@@ -29,6 +29,7 @@ from nprcli.visibility.strokes import Stroke
 JOIN_PX = 1.0        # stroke ends at most this far apart (px) may be joined ...
 JOIN_TURN = 60.0     # ... where the line turns less than this (degrees), as chains do
 TANGENT_PX = 2.0     # an end's direction: from the point this far back along the stroke
+SAME_PX = 1e-6       # joined ends this close are one point (rounding apart, at any model scale)
 
 
 def end_directions(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -151,15 +152,15 @@ def _walk(i: int, partner: dict[int, int]) -> tuple[list[tuple[int, bool]], bool
 
 
 def _concatenate(parts: list[tuple[Stroke, bool]], closed: bool) -> Stroke:
-    """One stroke of ``parts`` (stroke, reversed) end to start; a repeated junction point is
-    kept once, a gap under JOIN_PX is bridged by the segment between the two ends."""
+    """One stroke of ``parts`` (stroke, reversed) end to start; a junction point both have
+    (within SAME_PX) is kept once, a gap under JOIN_PX is bridged by the segment between the two ends."""
     arrays = {name: [] for name in ("xy", "depth", "xyz", "normal", "face")}
     starts, kinds, lengths = [], [], []
     n = 0
     for k, (s, rev) in enumerate(parts):
         sl = slice(None, None, -1) if rev else slice(None)
         xy = s.xy[sl]
-        skip = 1 if k > 0 and np.array_equal(xy[0], arrays["xy"][-1][-1]) else 0
+        skip = 1 if k > 0 and float(np.hypot(*(xy[0] - arrays["xy"][-1][-1]))) <= SAME_PX else 0
         for name in arrays:
             arrays[name].append(getattr(s, name)[sl][skip:])
         starts.append(max(n - skip, 0) if k else 0)

@@ -12,8 +12,10 @@ from dataclasses import dataclass
 
 from nprcli.errors import NprError
 
+# portrait (width, height) mm of the named papers, for npr render's --page and npr sheet's
 PAPERS = {"a5": (148.0, 210.0), "a4": (210.0, 297.0), "a3": (297.0, 420.0),
-          "letter": (215.9, 279.4), "legal": (215.9, 355.6)}
+          "letter": (215.9, 279.4), "legal": (215.9, 355.6),
+          "a2": (420.0, 594.0), "a1": (594.0, 841.0), "a0": (841.0, 1189.0), "tabloid": (279.4, 431.8)}
 _CUSTOM = re.compile(r"^(\d+(?:\.\d*)?)x(\d+(?:\.\d*)?)mm$")
 MAX_PX = 32768
 DEFAULT_PX = (1024, 1024)

@@ -31,6 +31,7 @@ from nprcli.errors import NprError
 from nprcli.fills.geometry import FillOutput
 from nprcli.marks.lettering import text_marks
 from nprcli.mesh.mesh import Mesh
+from nprcli.page import PAPERS
 from nprcli.style.shading import Layer, Mark
 
 # eye direction (from the model toward the eye) and image up of each view
@@ -50,8 +51,6 @@ GRID = {
     "first": {"front": (0, 0), "top": (0, 1), "bottom": (0, -1), "right": (-1, 0), "left": (1, 0), "back": (-2, 0)},
 }
 CORNERS = ((1, -1), (-1, -1), (1, 1), (-1, 1))   # where the isometric view may go, in this order
-PAPERS_MM = {"a0": (1189, 841), "a1": (841, 594), "a2": (594, 420), "a3": (420, 297), "a4": (297, 210),
-             "a5": (210, 148), "letter": (279.4, 215.9), "tabloid": (431.8, 279.4)}
 BORDER_MM = 10.0     # page edge to the border line
 GAP_MM = 14.0        # between views: room for their names
 TITLE_MM = 12.0      # the strip above the bottom border with the scale and projection
@@ -70,16 +69,17 @@ class SheetView:
 
 
 def paper_size_mm(paper: str, landscape: bool = True) -> tuple[float, float]:
-    """(width, height) mm of a named paper (a0-a5, letter, tabloid) or 'WxHmm'."""
+    """(width, height) mm of a named paper (nprcli.page.PAPERS: a0-a5, letter, legal, tabloid)
+    or 'WxHmm'."""
     key = paper.lower().strip()
-    if key in PAPERS_MM:
-        w, h = PAPERS_MM[key]
+    if key in PAPERS:
+        w, h = PAPERS[key]
     else:
         body = key[:-2] if key.endswith("mm") else key
         try:
             w, h = (float(v) for v in body.split("x"))
         except ValueError:
-            raise NprError(f"--page: unknown paper '{paper}' (known: {', '.join(PAPERS_MM)}, or WxHmm)") from None
+            raise NprError(f"--page: unknown paper '{paper}' (known: {', '.join(PAPERS)}, or WxHmm)") from None
         if not (w > 0 and h > 0 and math.isfinite(w) and math.isfinite(h)):
             raise NprError(f"--page: paper size must be positive, got '{paper}'")
     w, h = max(w, h), min(w, h)

@@ -27,7 +27,7 @@ def planes(ctx, param, value):
               help="Comma list of views: front, back, top, bottom, left, right, iso.")
 @click.option("--projection", type=click.Choice(["first", "third"]), default="first", show_default=True,
               help="first: first-angle (ISO: the top view below the front); third: third-angle (ASME: above).")
-@click.option("--page", "paper", default="a3", show_default=True, help="Paper: a0-a5, letter, tabloid or WxHmm.")
+@click.option("--page", "paper", default="a3", show_default=True, help="Paper: a0-a5, letter, legal, tabloid or WxHmm.")
 @click.option("--portrait", is_flag=True, help="The paper's long side up (default: landscape).")
 @click.option("--scale", default=None, help="Drawing scale A:B (model units are mm), e.g. 1:2 or 5:1; "
               "default: the largest standard scale that fits.")

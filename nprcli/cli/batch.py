@@ -11,7 +11,15 @@ import sys
 
 import click
 
-from nprcli.cli.options import ReportingCommand, floats as _floats, lines as _lines, size as _size
+from nprcli.cli.options import (
+    ReportingCommand,
+    floats as _floats,
+    lines as _lines,
+    quiet_warnings,
+    size as _size,
+    verbosity,
+    verbosity_options,
+)
 from nprcli.errors import NprError
 
 
@@ -79,18 +87,22 @@ def parse_formats(text: str) -> list[str]:
               help="Margin as a fraction of the image (default 0.05).")
 @click.option("--lines", callback=_lines, help="Comma list of line types, e.g. contour,crease (overrides the style).")
 @click.option("--hidden", is_flag=True, help="Also draw hidden lines (grey, dashed, own layer).")
+@verbosity_options
 def batch(inputs, style, out_dir, formats, template, jobs, manifest, skip_existing, shard, progress,
-          scheduler, seed, view, up, fov, ortho, size, margin, lines, hidden):
+          scheduler, seed, view, up, fov, ortho, size, margin, lines, hidden, verbose, quiet):
     """Render every model in INPUTS (files, folders, globs, or URLs of them) with one style into OUT_DIR.
 
     Folders are searched recursively for .obj .off .ply .stl .glb .gltf files; globs are
     expanded with ** support (quote them). Output names are checked for collisions before
     any work starts. A model that fails does not stop the batch; the exit code is 0 when
-    every input rendered or was skipped, 3 when any failed, 2 for usage errors.
+    every input rendered or was skipped, 3 when any failed, 2 for usage errors. -q: only the
+    failures on stderr (no progress, no summary); -v: a line per input even off a terminal.
     """
+    level = verbosity(click.get_current_context())
     try:
-        code = _run(inputs, style, out_dir, formats, template, jobs, manifest, skip_existing, shard,
-                    progress, scheduler, seed, view, up, fov, ortho, size, margin, lines, hidden)
+        with quiet_warnings(level):
+            code = _run(inputs, style, out_dir, formats, template, jobs, manifest, skip_existing, shard,
+                        progress, scheduler, seed, view, up, fov, ortho, size, margin, lines, hidden, level)
     except NprError as exc:
         click.echo(f"npr: error: {exc}", err=True)
         sys.exit(exc.exit_code)
@@ -98,7 +110,7 @@ def batch(inputs, style, out_dir, formats, template, jobs, manifest, skip_existi
 
 
 def _run(inputs, style, out_dir, formats, template, jobs, manifest, skip_existing, shard, progress,
-         scheduler, seed, view, up, fov, ortho, size, margin, lines, hidden) -> int:
+         scheduler, seed, view, up, fov, ortho, size, margin, lines, hidden, level="normal") -> int:
     from nprcli import batch as b, manifest as m, storage
     from nprcli.style.schema import load_style
 
@@ -128,7 +140,9 @@ def _run(inputs, style, out_dir, formats, template, jobs, manifest, skip_existin
                          size=size, lines=lines, hidden=hidden, seed=seed,
                          jobs=jobs or b.default_jobs(), skip_existing=skip_existing,
                          scheduler=scheduler)
-    show = sys.stderr.isatty() if progress is None else progress
+    if progress is None:
+        progress = level == "verbose" or (level == "normal" and sys.stderr.isatty())
+    show = progress
     bar = b.Progress(sys.stderr, enabled=show)
     log = m.Manifest(manifest) if manifest else None
 
@@ -153,7 +167,8 @@ def _run(inputs, style, out_dir, formats, template, jobs, manifest, skip_existin
     if log:
         log.finish(records)
     head, failures = b.summary(records)
-    click.echo(head + b.naming_note(todo), err=True)
+    if level != "quiet":
+        click.echo(head + b.naming_note(todo), err=True)
     for err in failures:
         click.echo(f"  failed: {err}", err=True)
     return b.exit_code(records)

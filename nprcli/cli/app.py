@@ -59,7 +59,7 @@ def main(verbose, quiet):
 @click.option("--margin", type=click.FloatRange(0, 0.45), default=None,
               help="Margin as a fraction of the image (default 0.05).")
 @click.option("--page", "paper", callback=_paper, default=None,
-              help="Paper: a4, a3, a5, letter, legal or WxHmm (e.g. 300x200mm). The drawing is fitted to it, "
+              help="Paper: a0-a5, letter, legal, tabloid or WxHmm (e.g. 300x200mm). The drawing is fitted to it, "
                    "the SVG has its size in mm, the PNG mm / 25.4 * dpi pixels (page.dpi, 96 by default).")
 @click.option("--landscape", is_flag=True, help="With --page: the long side across.")
 @click.option("--margin-mm", type=click.FloatRange(min=0), default=None, help="Margin on every side in mm.")

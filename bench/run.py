@@ -390,9 +390,19 @@ def _grey(img) -> np.ndarray:
     return (rgba[..., :3] * a + 255.0 * (1 - a)) @ np.array([0.299, 0.587, 0.114])
 
 
+def turntable() -> None:
+    from bench import turntable as section
+    section.run(MODELS, quick())
+
+
+def visibility() -> None:
+    from bench import visibility_cost
+    visibility_cost.run(MODELS, quick())
+
+
 SECTIONS = {"e2e": end_to_end, "sweep": sweep_vs_brute, "rays": ray_throughput, "scale": scale,
             "lines": line_types, "textured": textured, "fills": fills, "png": png_large, "general": general,
-            "accuracy": accuracy}
+            "turntable": turntable, "visibility": visibility, "accuracy": accuracy}
 
 
 def main() -> None:

@@ -238,19 +238,21 @@ class Pipeline:
         if self.features.silhouette_search != "random":
             edges = ft.silhouette_edges(self.surface, self.camera)
             self.stats.count("edges_tested", len(self.surface.edges))
+            self.stats.count("faces_evaluated", len(self.surface.faces))
             return edges
         from nprcli.lines.silhouette_search import SilhouetteTracker
         if self.tracker is None or self.tracker.mesh is not self.surface:
             self.tracker = SilhouetteTracker(self.surface, self.features.fraction)
         found = self.tracker.frame(self.camera)
         self.stats.count("edges_tested", found.edges_tested)
-        return np.sort(found.edges)
+        self.stats.count("faces_evaluated", found.faces_evaluated)
+        return found.edges
 
     @cached_property
     def crease_silhouettes(self) -> np.ndarray:
         """Silhouette edges along the edges normals are split across: no smooth contour can run
         there, so these are the outline of faceted parts (and always occlude)."""
-        if "silhouettes" in self.__dict__ or self.features.silhouette_search == "random":
+        if "silhouettes" in self.__dict__:   # made anyway: no second test (else creases alone are tested)
             return np.intersect1d(self.silhouettes, self.surface_creases, assume_unique=True)
         return ft.silhouette_edges(self.surface, self.camera, self.surface_creases)
 

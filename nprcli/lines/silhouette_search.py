@@ -1,22 +1,33 @@
 """Randomized silhouette search (Markosian et al. 1997) with temporal coherence.
 
-Instead of testing every mesh edge for a front/back change, test a random fraction of them,
+Instead of testing every mesh edge for a front/back change, test a random sample of them,
 chosen with probability growing with the dihedral angle (sharp edges are silhouettes far more
-often than flat ones), then trace every silhouette edge found along its loop: silhouette edges
-meet at shared vertices, so at each end the edges around the vertex are tried, turning through
-the back-facing side, until the facing flips. Long loops are found from any one of their edges.
-What sampling misses are small loops (a face or two flipped against their neighbours, common
-on scans); they sit in the band where the surface grazes the view, beside the long loops, and
-a last pass tests the grazing faces around every silhouette vertex found.
+often than flat ones), then follow every silhouette edge found. The search floods across faces
+from the faces of the edges found: a face taken in is compared with its three neighbours (one
+front/back test per edge), and a neighbour is taken in when
 
-For frame sequences the previous frame's silhouette edges are the seeds: those still
-silhouettes are traced at once; from the others a short walk across faces moves toward the
-camera-facing side (from a back-facing start) or away from it (from a front-facing one),
-following the facing function n·v toward its zero, and testing the edges passed. A smaller
-random sample catches loops that appear.
+- the edge between them is a silhouette edge, or touches a silhouette vertex: the faces around
+  a silhouette vertex are turned through until the loop's next edge turns up, so a loop is
+  followed from any one of its edges;
+- the neighbour can hold a silhouette edge at all: a face whose |cos(normal, view)| is under
+  the largest chord |n_f - n_g| to its neighbours' normals (a view-independent bound, made once
+  per mesh). Silhouette edges need |n_f·v̂| + |n_g·v̂| <= |n_f - n_g|, so this is where the small
+  loops of scans (a face or two flipped against their neighbours) sit: the band where the
+  surface grazes the view, as wide as the mesh is rough there. On a smooth mesh it is a thin
+  strip along the loops; on a noisy scan it is wider.
 
-Every front/back test of an edge is counted in ``edges_tested`` (each edge at most once per
-frame); only the faces of tested edges have their facing computed.
+For frame sequences the previous frame's silhouette edges are tested first and those still
+silhouettes seed the flood, beside a new random sample that catches loops that appear.
+
+Cost: what depends on the mesh alone (face neighbours, winding flips, the band bound, the
+sampling distribution) is made once per mesh in :class:`SearchMesh`. Which faces a frame has
+evaluated and taken in is kept in stamp arrays (a frame number per face, never cleared or
+reallocated), so a frame's work grows with the silhouette, its band and the sample, not with
+the mesh.
+
+Every front/back test is counted once per edge in ``edges_tested``; ``faces_evaluated`` counts
+the faces whose facing was computed, with the same arithmetic as the exhaustive test
+(``features.face_front``), so every edge reported is an exhaustive silhouette edge too.
 """
 
 from __future__ import annotations
@@ -29,259 +40,255 @@ from nprcli.camera import Camera
 from nprcli.mesh.mesh import Mesh
 
 DEFAULT_FRACTION = 0.02
-GRAZING = 0.12          # |cos(normal, view)| of the faces whose edges explore_band tests
-BAND_ROUNDS = 5
-MAX_TURN = 16           # edges tried around one vertex before a turn gives up
 WEIGHT_POWER = 2.0
-WALK_STEPS = 6          # faces walked from a stale seed
-COHERENT_FRACTION = 0.25  # of the random fraction, still sampled each later frame
+COHERENT_FRACTION = 1.0  # of the random fraction, sampled again each later frame
+BAND = 1.0               # the band takes faces with |cos| under BAND x their chord bound
+_TOP = np.iinfo(np.int32).max
 
 
 @dataclass
 class SearchResult:
     edges: np.ndarray            # sorted silhouette edge ids found
     edges_tested: int
-    seeds: int = 0               # silhouette edges found by sampling / seeding, before tracing
-    sampled: int = 0             # edges tested at random
-
-
-def _centers(mesh: Mesh, faces: np.ndarray) -> np.ndarray:
-    """(K, 3) centroids of the given faces (the same bits as ``face_centers[faces]``)."""
-    return mesh.vertices[mesh.faces[faces]].mean(axis=1)
-
-
-class _Tester:
-    """Front/back tests of edges, each counted once; face facing computed on demand."""
-
-    def __init__(self, mesh: Mesh, camera: Camera):
-        self.mesh, self.camera = mesh, camera
-        self.tested = np.zeros(len(mesh.edges), bool)
-        self.is_sil = np.zeros(len(mesh.edges), bool)
-        self.facing = np.full(len(mesh.faces), np.nan)   # n·v, computed lazily
-        self.count = 0
-
-    def face_values(self, faces: np.ndarray) -> np.ndarray:
-        need = faces[np.isnan(self.facing[faces])]
-        if len(need):
-            need = np.unique(need)
-            m = self.mesh
-            view = self.camera.view_vectors(_centers(m, need))
-            n = m.normals_of(need)
-            self.facing[need] = n[:, 0] * view[:, 0] + n[:, 1] * view[:, 1] + n[:, 2] * view[:, 2]
-        return self.facing[faces]
-
-    def grazes(self, faces: np.ndarray, limit: float) -> np.ndarray:
-        """(K,) True where the face's normal is within ``limit`` (|cos|) of perpendicular to
-        the view."""
-        length = np.linalg.norm(self.camera.view_vectors(_centers(self.mesh, faces)), axis=-1)
-        return np.abs(self.face_values(faces)) < limit * np.maximum(length, 1e-300)
-
-    def test(self, edges: np.ndarray) -> np.ndarray:
-        """Test the untested among ``edges``; returns the newly found silhouette edges."""
-        e = np.unique(edges[~self.tested[edges]])
-        if len(e) == 0:
-            return e
-        self.tested[e] = True
-        self.count += len(e)
-        m = self.mesh
-        f0, f1 = m.edge_faces[e, 0], m.edge_faces[e, 1]
-        two = f1 >= 0
-        a = np.sign(self.face_values(f0))
-        b = np.where(two, np.sign(self.face_values(np.maximum(f1, 0))), 0)
-        b = np.where(m._winding_flipped[e], -b, b)
-        sil = e[two & (a * b < 0)]
-        self.is_sil[sil] = True
-        return sil
-
-
-def _incident(csr, verts: np.ndarray) -> np.ndarray:
-    off, ids = csr
-    n = off[verts + 1] - off[verts]
-    start = np.repeat(off[verts], n)
-    k = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
-    return ids[start + k]
-
-
-def trace_loops(tester: _Tester, seeds: np.ndarray, max_turn: int = MAX_TURN) -> None:
-    """Follow silhouette loops from ``seeds`` (silhouette edge ids), Markosian-style: at each
-    end of a silhouette edge, turn around the end vertex through the back-facing faces, one
-    edge at a time, until the facing flips; that edge continues the loop. A turn costs about
-    half a vertex's edges instead of all of them; where several loops meet at a vertex, the
-    branches a turn does not reach are left to other seeds and to ``explore_band``."""
-    mesh = tester.mesh
-    faces, face_edges, edge_faces, edges = mesh.faces, mesh.face_edges, mesh.edge_faces, mesh.edges
-    expanded = np.zeros(len(edges), bool)
-    frontier = np.unique(seeds)
-    while len(frontier):
-        expanded[frontier] = True
-        came = np.repeat(frontier, 2)
-        v = edges[frontier].reshape(-1)
-        f0, f1 = edge_faces[came, 0], edge_faces[came, 1]
-        two = f1 >= 0
-        came, v, f0, f1 = came[two], v[two], f0[two], f1[two]
-        g = np.where(tester.face_values(f0) < 0, f0, f1)         # start on the back-facing side
-        found = []
-        for _ in range(max_turn):
-            if len(g) == 0:
-                break
-            r = np.arange(len(g))
-            j = np.argmax(faces[g] == v[:, None], axis=1)          # v's corner in face g
-            fe = face_edges[g]
-            a, b = fe[r, j], fe[r, (j + 2) % 3]                    # g's two edges at v
-            out = np.where(a == came, b, a)
-            tester.test(out)
-            hit = tester.is_sil[out]
-            found.append(out[hit])
-            g, v, out = g[~hit], v[~hit], out[~hit]
-            e0, e1 = edge_faces[out, 0], edge_faces[out, 1]
-            nxt = np.where(e0 == g, e1, e0)                         # across the edge, still back-facing
-            ok = (nxt >= 0) & (nxt != g)
-            g, v, came = nxt[ok], v[ok], out[ok]
-        new = np.unique(np.concatenate(found)) if found else np.zeros(0, np.int64)
-        frontier = new[~expanded[new]]
-
-
-def _vertex_faces(mesh: Mesh):
-    """CSR (offsets (V+1,), face ids) of the faces around each vertex."""
-    v = mesh.faces.reshape(-1)
-    order = np.argsort(v, kind="stable")
-    counts = np.bincount(v, minlength=len(mesh.vertices))
-    return np.concatenate([[0], np.cumsum(counts)]), np.repeat(np.arange(len(mesh.faces)), 3)[order]
-
-
-def explore_band(tester: _Tester, vertex_faces, rounds: int = BAND_ROUNDS,
-                 grazing: float = GRAZING) -> None:
-    """Small loops (a face or two flipped against their neighbours) hide where the surface
-    grazes the view, which is right beside the long loops. Around every silhouette vertex
-    found, test the edges of the fan faces that graze the view (|cos| below ``grazing``) and
-    trace what turns up; repeat while that finds more."""
-    mesh = tester.mesh
-    seen = np.zeros(len(mesh.faces), bool)
-    for _ in range(rounds):
-        verts = np.unique(mesh.edges[np.flatnonzero(tester.is_sil)].reshape(-1))
-        faces = np.unique(_incident(vertex_faces, verts))
-        faces = faces[~seen[faces]]
-        seen[faces] = True
-        if len(faces) == 0:
-            return
-        graze = faces[tester.grazes(faces, grazing)]
-        new = tester.test(mesh.face_edges[graze].reshape(-1))
-        if len(new) == 0:
-            return
-        trace_loops(tester, new)
+    seeds: int = 0               # silhouette edges found by sampling / seeding, before the flood
+    sampled: int = 0             # edges drawn at random
+    faces_evaluated: int = 0     # faces whose facing was computed
 
 
 def dihedral_weights(mesh: Mesh) -> np.ndarray:
-    """Sampling weight per edge: its dihedral angle (radians) plus a floor so flat regions
-    are still sampled; boundary edges weigh nothing (never silhouettes)."""
+    """Sampling weight per edge: its dihedral angle (radians) to WEIGHT_POWER plus a floor so
+    flat regions are still sampled; edges without exactly two faces weigh nothing (never
+    silhouettes)."""
     ang = np.arccos(np.clip(mesh.edge_cos_dihedral, -1.0, 1.0))
-    ang = np.nan_to_num(ang, nan=0.0)
-    w = ang ** WEIGHT_POWER + 0.05 * (float((ang ** WEIGHT_POWER).mean()) + 1e-12)
-    w[mesh.edge_faces[:, 1] < 0] = 0.0
+    w = np.nan_to_num(ang, nan=0.0) ** WEIGHT_POWER
+    w += 0.05 * (float(w.mean()) + 1e-12)
+    w[mesh.edge_face_count != 2] = 0.0
     return w
 
 
+class SearchMesh:
+    """What the search reads of one mesh, made once and shared by every frame.
+
+    Faces are indexed 0..F-1 plus a sentinel F (no face: facing 0, never taken in).
+    neighbours (F, 3) int32: the face across face edge k (faces[:, k], faces[:, k+1]), F where
+    that edge does not have exactly two faces; flip (F, 3) int8: -1 where the two faces run the
+    edge the same way (their facing signs compare turned around); face_edges (F, 3) int32;
+    bound (F + 1,) float32: the largest chord |n_f - n_g| to a neighbour; edge_faces (E, 2)
+    int32 (F for no second face); cdf (E,) cumulative sampling weight."""
+
+    def __init__(self, mesh: Mesh, weights: np.ndarray | None = None):
+        self.mesh = mesh
+        n_f = self.n_faces = len(mesh.faces)
+        two = mesh.edge_face_count == 2
+        ef = np.array(mesh.edge_faces, dtype=np.int32)
+        ef[~two, 1] = n_f
+        self.edge_faces = ef
+        self.flipped = np.asarray(mesh._winding_flipped, bool)
+        fe = np.ascontiguousarray(mesh.face_edges, dtype=np.int32)
+        self.face_edges = fe
+        nb = ef[fe, 0]                                               # (F, 3): the face across
+        mine = nb == np.arange(n_f, dtype=np.int32)[:, None]
+        nb[mine] = ef[fe[mine], 1]
+        nb[~two[fe]] = n_f                   # none past boundary and non-manifold edges
+        self.neighbours = nb
+        self.flip = (1 - 2 * self.flipped.astype(np.int8))[fe]
+        # |n_f - n_g| = sqrt(2 - 2 cos) (cos turned around across a winding flip)
+        chord = np.sqrt(np.maximum(2.0 - 2.0 * mesh.edge_cos_dihedral, 0.0)).astype(np.float32)
+        chord[~two] = 0.0
+        self.bound = np.append(chord[fe].max(axis=1), np.float32(0.0))
+        w = dihedral_weights(mesh) if weights is None else np.asarray(weights, np.float64)
+        self.cdf = np.cumsum(w)
+        self.sampleable = int((w > 0).sum())
+
+    def sample(self, k: int, rng: np.random.Generator) -> np.ndarray:
+        """About ``k`` edge ids drawn with probability proportional to their weight, ascending
+        (with replacement: a repeat is tested once)."""
+        k = min(k, self.sampleable)
+        if k <= 0 or self.cdf[-1] <= 0:
+            return np.zeros(0, np.int32)
+        u = np.sort(rng.random(k)) * self.cdf[-1]
+        return np.minimum(np.searchsorted(self.cdf, u, side="right"), len(self.cdf) - 1).astype(np.int32)
+
+
+def _dedupe(ids: np.ndarray, scratch: np.ndarray) -> np.ndarray:
+    """``ids`` with repeats dropped, in O(len) through a scratch array indexed by id that is
+    written before it is read (so never cleared)."""
+    r = np.arange(len(ids), dtype=np.int32)
+    scratch[ids] = r
+    return ids[scratch[ids] == r]
+
+
+class _Stamps:
+    """A search's per-face, per-edge and per-vertex state over one mesh, allocated once: an
+    entry is valid for frame t only where its stamp says t."""
+
+    def __init__(self, sm: SearchMesh):
+        n = sm.n_faces + 1
+        self.frame = 0
+        self.round = 0
+        self.evaluated = np.zeros(n, np.int32)    # t: sign and cos hold frame t's facing
+        self.taken = np.zeros(n, np.int32)        # flood round that took the face in
+        self.sign = np.zeros(n, np.int8)
+        self.cos = np.zeros(n, np.float32)        # |n·v| / |v|
+        self.face_scratch = np.zeros(n, np.int32)
+        self.tested = np.zeros(len(sm.edge_faces), np.int32)
+        self.edge_scratch = np.zeros(len(sm.edge_faces), np.int32)
+        self.on_loop = np.zeros(len(sm.mesh.vertices), np.int32)  # t: end of a silhouette edge
+
+
+class _Frame:
+    """One frame's search: facing computed once per face, explicit edge tests (sample,
+    previous frame) and the flood."""
+
+    def __init__(self, sm: SearchMesh, st: _Stamps, camera: Camera, band: float):
+        self.m, self.s, self.camera = sm, st, camera
+        st.frame += 1
+        self.t = st.frame
+        self.first_round = st.round + 1
+        st.evaluated[-1] = self.t          # the sentinel is always "evaluated" (sign 0)
+        st.taken[-1] = _TOP                # ... and never taken in
+        self.band = band
+        self.count = 0
+        self.faces_evaluated = 0
+        self.found: list[np.ndarray] = []
+        self.explicit: list[np.ndarray] = []
+
+    def evaluate(self, faces: np.ndarray) -> None:
+        """Facing sign and |cos| of the faces not evaluated yet this frame."""
+        s = self.s
+        need = faces[s.evaluated[faces] != self.t]
+        if len(need) == 0:
+            return
+        need = _dedupe(need, s.face_scratch)
+        s.evaluated[need] = self.t
+        mesh = self.m.mesh
+        p = mesh.vertices[mesh.faces[need, 0]]
+        dot = self.camera.view_dot(mesh.normals_of(need), p)
+        s.sign[need] = np.sign(dot)
+        if self.camera.ortho:
+            s.cos[need] = np.abs(dot)
+        else:
+            v = self.camera.eye - p
+            s.cos[need] = np.abs(dot) / np.maximum(np.sqrt(np.einsum("ij,ij->i", v, v)), 1e-300)
+        self.faces_evaluated += len(need)
+
+    def test(self, edges: np.ndarray) -> np.ndarray:
+        """Test the untested among ``edges`` (ids); returns the silhouette edges among them."""
+        s, m, t = self.s, self.m, self.t
+        e = edges[s.tested[edges] != t]
+        if len(e) == 0:
+            return e
+        e = _dedupe(e, s.edge_scratch)
+        s.tested[e] = t
+        self.count += len(e)
+        self.explicit.append(e)
+        f = m.edge_faces[e]
+        self.evaluate(f.reshape(-1))
+        sg = s.sign[f]
+        prod = sg[:, 0] * sg[:, 1]
+        out = e[np.where(m.flipped[e], -prod, prod) < 0]
+        if len(out):
+            self.found.append(out)
+        return out
+
+    def flood(self, seeds: np.ndarray) -> None:
+        """Take in the faces of the silhouette edges ``seeds`` and spread (see the module
+        notes), one ring of faces per round."""
+        s, m, t = self.s, self.m, self.t
+        pad = m.n_faces
+        faces = m.mesh.faces
+        front = m.edge_faces[seeds].reshape(-1)
+        front = front[s.taken[front] < self.first_round]
+        front = _dedupe(front, s.face_scratch) if len(front) else front
+        while len(front):
+            s.round += 1
+            rid = s.round
+            s.taken[front] = rid
+            nb = m.neighbours[front]                                   # (K, 3)
+            taken = s.taken[nb]
+            self.evaluate(nb.reshape(-1))
+            sf = s.sign[front]
+            sil = (s.sign[nb] * sf[:, None] * m.flip[front]) < 0
+            valid = nb != pad
+            fresh = taken < self.first_round                           # not taken this frame
+            # each edge counted once: from the side taken first, or the lower id in one round
+            self.count += int(np.count_nonzero(valid & (fresh | ((taken == rid) & (front[:, None] < nb)))))
+            corners = faces[front]
+            if sil.any():
+                self.found.append(m.face_edges[front][sil])
+                s.on_loop[corners[sil]] = t
+                s.on_loop[np.roll(corners, -1, axis=1)[sil]] = t
+            ends = s.on_loop[corners] == t
+            touches = ends | np.roll(ends, -1, axis=1)                 # edge k: corners k, k+1
+            free = valid & fresh
+            join = free & (sil | touches)
+            if self.band > 0:
+                join |= free & (s.cos[nb] < self.band * m.bound[nb])
+            nxt = nb[join]
+            front = _dedupe(nxt, s.face_scratch) if len(nxt) else nxt
+
+    def result(self, seeds: int, sampled: int) -> SearchResult:
+        if self.found:
+            e = np.sort(np.concatenate(self.found))
+            e = e[np.concatenate([[True], e[1:] != e[:-1]])].astype(np.int64)
+        else:
+            e = np.zeros(0, np.int64)
+        for x in self.explicit:   # edges tested explicitly and again by the flood count once
+            r = self.s.taken[self.m.edge_faces[x]]
+            self.count -= int(((r >= self.first_round) & (r != _TOP)).any(axis=1).sum())
+        return SearchResult(e, self.count, seeds, sampled, self.faces_evaluated)
+
+
+def _sample_count(sm: SearchMesh, fraction: float) -> int:
+    return max(1, int(round(fraction * len(sm.edge_faces)))) if fraction > 0 else 0
+
+
+def _search_frame(sm: SearchMesh, st: _Stamps, camera: Camera, previous, fraction: float, rng,
+                  band: bool) -> SearchResult:
+    fr = _Frame(sm, st, camera, BAND if band else 0.0)
+    still = fr.test(np.asarray(previous, np.int32)) if previous is not None else np.zeros(0, np.int32)
+    k = _sample_count(sm, fraction if previous is None else fraction * COHERENT_FRACTION)
+    sample = sm.sample(k, rng)
+    seeds = np.concatenate([still, fr.test(sample)])
+    fr.flood(seeds)
+    return fr.result(len(seeds), len(sample))
+
+
 def random_search(mesh: Mesh, camera: Camera, fraction: float = DEFAULT_FRACTION, seed: int = 0,
-                  weights: np.ndarray | None = None, rng=None, vertex_faces=None,
-                  band: bool = True) -> SearchResult:
-    """Test ``fraction`` of the edges at random (dihedral-weighted), trace the loops found,
-    then look for small loops in the grazing band beside them (``band``)."""
-    tester = _Tester(mesh, camera)
+                  weights: np.ndarray | None = None, rng=None, band: bool = True) -> SearchResult:
+    """Test ``fraction`` of the edges at random (dihedral-weighted) and flood from the
+    silhouette edges found (with the band beside them when ``band``)."""
+    sm = SearchMesh(mesh, weights)
     rng = rng if rng is not None else np.random.default_rng(seed)
-    sample = _sample(mesh, fraction, weights, rng)
-    found = tester.test(sample)
-    trace_loops(tester, found)
-    if band:
-        explore_band(tester, vertex_faces if vertex_faces is not None else _vertex_faces(mesh))
-    return SearchResult(np.flatnonzero(tester.is_sil), tester.count, len(found), len(sample))
-
-
-def _sample(mesh, fraction, weights, rng) -> np.ndarray:
-    w = dihedral_weights(mesh) if weights is None else weights
-    n_edges = int((w > 0).sum())
-    k = min(n_edges, max(1, int(round(fraction * len(mesh.edges)))))
-    if k <= 0:
-        return np.zeros(0, np.int64)
-    # Efraimidis-Spirakis: the k largest u^(1/w) are a weighted sample without replacement
-    with np.errstate(divide="ignore"):
-        key = np.where(w > 0, np.log(rng.random(len(w))) / np.where(w > 0, w, 1.0), -np.inf)
-    return np.argpartition(-key, k - 1)[:k]
-
-
-def _walk(tester: _Tester, seeds: np.ndarray, steps: int) -> np.ndarray:
-    """From stale seed edges, walk across faces toward the facing function's zero, testing
-    the edges of every face passed. Returns the silhouette edges found."""
-    mesh = tester.mesh
-    found = []
-    face = mesh.edge_faces[seeds, 0]
-    for _ in range(steps):
-        if len(face) == 0:
-            break
-        fe = mesh.face_edges[face]                              # (S, 3)
-        hit = tester.test(fe.reshape(-1))
-        if len(hit):
-            found.append(hit)
-        done = tester.is_sil[fe].any(axis=1)
-        face, fe = face[~done], fe[~done]
-        if len(face) == 0:
-            break
-        ef = mesh.edge_faces[fe]                                # (S, 3, 2)
-        other = np.where(ef[..., 0] == face[:, None], ef[..., 1], ef[..., 0])
-        valid = other >= 0
-        val = np.where(valid, tester.face_values(np.maximum(other, 0)), np.nan)
-        here = tester.face_values(face)
-        # back-facing: toward the camera (larger n·v); front-facing: away (smaller)
-        score = np.where(here[:, None] < 0, val, -val)
-        score = np.where(valid, score, -np.inf)
-        face = other[np.arange(len(face)), np.argmax(score, axis=1)]
-        face = face[face >= 0]
-        face = np.unique(face)
-    return np.concatenate(found) if found else np.zeros(0, np.int64)
+    return _search_frame(sm, _Stamps(sm), camera, None, fraction, rng, band)
 
 
 def coherent_search(mesh: Mesh, camera: Camera, previous: np.ndarray, fraction: float = DEFAULT_FRACTION,
-                    seed: int = 0, steps: int = WALK_STEPS, weights=None, rng=None,
-                    vertex_faces=None, band: bool = True) -> SearchResult:
+                    seed: int = 0, weights=None, rng=None, band: bool = True) -> SearchResult:
     """One frame seeded with the previous frame's silhouette edges (see the module notes)."""
-    tester = _Tester(mesh, camera)
+    sm = SearchMesh(mesh, weights)
     rng = rng if rng is not None else np.random.default_rng(seed)
-    previous = np.asarray(previous, np.int64)
-    still = tester.test(previous)
-    stale = previous[~tester.is_sil[previous]]
-    moved = _walk(tester, stale, steps)
-    sample = _sample(mesh, fraction * COHERENT_FRACTION, weights, rng) if fraction > 0 else np.zeros(0, np.int64)
-    fresh = tester.test(sample)
-    seeds = np.unique(np.concatenate([still, moved, fresh]))
-    trace_loops(tester, seeds)
-    if band:
-        explore_band(tester, vertex_faces if vertex_faces is not None else _vertex_faces(mesh))
-    return SearchResult(np.flatnonzero(tester.is_sil), tester.count, len(seeds), len(sample))
+    return _search_frame(sm, _Stamps(sm), camera, previous, fraction, rng, band)
 
 
 @dataclass
 class SilhouetteTracker:
     """Frame-to-frame search over one mesh: the first frame searches at random, later ones
-    start from the previous frame's silhouette."""
+    start from the previous frame's silhouette. The per-mesh arrays and stamps are made once."""
 
     mesh: Mesh
     fraction: float = DEFAULT_FRACTION
     seed: int = 0
-    steps: int = WALK_STEPS
     previous: np.ndarray | None = None
     history: list = field(default_factory=list)
 
     def __post_init__(self):
-        self._vertex_faces = _vertex_faces(self.mesh)
-        self._weights = dihedral_weights(self.mesh)
+        self._search_mesh = SearchMesh(self.mesh)
+        self._stamps = _Stamps(self._search_mesh)
         self._rng = np.random.default_rng(self.seed)
 
     def frame(self, camera: Camera) -> SearchResult:
-        if self.previous is None:
-            r = random_search(self.mesh, camera, self.fraction, weights=self._weights, rng=self._rng,
-                              vertex_faces=self._vertex_faces)
-        else:
-            r = coherent_search(self.mesh, camera, self.previous, self.fraction, steps=self.steps,
-                                weights=self._weights, rng=self._rng, vertex_faces=self._vertex_faces)
+        r = _search_frame(self._search_mesh, self._stamps, camera, self.previous, self.fraction, self._rng, True)
         self.previous = r.edges
         self.history.append(r)
         return r

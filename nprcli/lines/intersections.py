@@ -1,8 +1,9 @@
 """Intersection lines: where two objects (or two distant parts of one mesh) pass through each
 other. Exact triangle–triangle segments, found through a broad phase on bounding boxes.
 
-Broad phase: object pairs whose boxes overlap, then only the triangles inside the overlap,
-hashed into a uniform grid; pairs sharing a cell (and a box overlap) go to the exact test.
+Broad phase (lines/broad_phase): the faces of every searched object, and of the others those
+inside a box overlap with another object, hashed into a multi-level grid (each face at the
+level its size fits); pairs sharing a cell, a box overlap and no vertex go to the exact test.
 Exact test (Möller): each triangle's two crossings of the other's plane, labelled with the
 contour sign rule s = [d >= 0] so a vertex exactly on the plane never loses the segment; the
 overlap of the two intervals on the planes' common line is the segment. Each end is "edge e of
@@ -12,12 +13,17 @@ that pair is the chaining key (snapped to positions, see ``intersection_segments
 
 from __future__ import annotations
 
+import threading
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
+from nprcli.lines.broad_phase import candidate_pairs, cross_candidate_pairs, min_base
 from nprcli.lines.features import TYPE_CODE, Segments
 from nprcli.mesh.mesh import Mesh
 
-PAIR_CHUNK = 1 << 20
+WORKERS = 2   # threads for the exact tests (the machine's cores; the search runs beside them)
 
 
 def _cross(a, b):
@@ -28,98 +34,6 @@ def _cross(a, b):
 
 def _dot(a, b):
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
-
-
-AXIS_BITS = 21  # cell coordinates packed 21 bits an axis into one int64 key
-
-
-def _cell_entries(lo: np.ndarray, hi: np.ndarray, ids: np.ndarray, origin: np.ndarray, cell: float):
-    """Every (cell key, index into ids) of the grid cells each face's box touches: (M,), (M,)."""
-    a = np.floor((lo[ids] - origin) / cell).astype(np.int64)
-    b = np.floor((hi[ids] - origin) / cell).astype(np.int64)
-    span = b - a + 1
-    count = span.prod(axis=1)
-    owner = np.repeat(np.arange(len(ids)), count)
-    k = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
-    sx, sy = span[owner, 0], span[owner, 1]
-    key = ((a[owner, 0] + k % sx) << (2 * AXIS_BITS)) | ((a[owner, 1] + (k // sx) % sy) << AXIS_BITS) \
-        | (a[owner, 2] + k // (sx * sy))
-    return key, owner
-
-
-def _cell_key(p: np.ndarray, origin: np.ndarray, cell: float) -> np.ndarray:
-    c = np.floor((p - origin) / cell).astype(np.int64)
-    return (c[:, 0] << (2 * AXIS_BITS)) | (c[:, 1] << AXIS_BITS) | c[:, 2]
-
-
-def _keep(lo, hi, fi, fj, key, origin, cell):
-    """Pairs whose boxes overlap, each kept in one cell only: the one holding the low corner
-    of the two boxes' overlap (so no pair is found twice, with no sort to remove repeats)."""
-    li, hi_, lj, hj = lo[fi], hi[fi], lo[fj], hi[fj]
-    ok = np.ones(len(fi), bool)
-    for c in range(3):  # column by column: no (N, 3) boolean reductions
-        ok &= (li[:, c] <= hj[:, c]) & (lj[:, c] <= hi_[:, c])
-    fi, fj, key = fi[ok], fj[ok], key[ok]
-    ref = _cell_key(np.maximum(lo[fi], lo[fj]), origin, cell)
-    ok = ref == key
-    return fi[ok], fj[ok]
-
-
-def _chunks(counts: np.ndarray):
-    """Consecutive slices of ``counts`` whose sums stay near PAIR_CHUNK (at least one item)."""
-    csum = np.cumsum(counts)
-    first, n = 0, len(counts)
-    while first < n:
-        base = csum[first - 1] if first else 0
-        last = max(first + 1, int(np.searchsorted(csum, base + PAIR_CHUNK, side="right")))
-        yield first, min(last, n)
-        first = last
-
-
-def cross_pairs(lo, hi, ids_a, ids_b, origin, cell):
-    """Yield candidate face pairs (fa from ids_a, fb from ids_b) whose boxes overlap, each once."""
-    if len(ids_a) == 0 or len(ids_b) == 0:
-        return
-    ka, oa = _cell_entries(lo, hi, ids_a, origin, cell)
-    kb, ob = _cell_entries(lo, hi, ids_b, origin, cell)
-    order = np.argsort(kb, kind="stable")
-    kb, ob = kb[order], ob[order]
-    start = np.searchsorted(kb, ka, side="left")
-    n = np.searchsorted(kb, ka, side="right") - start
-    for f, g in _chunks(n):
-        c = n[f:g]
-        i = np.repeat(np.arange(f, g), c)
-        j = start[i] + (np.arange(len(i)) - np.repeat(np.cumsum(c) - c, c))
-        yield _keep(lo, hi, ids_a[oa[i]], ids_b[ob[j]], ka[i], origin, cell)
-
-
-def self_pairs(lo, hi, ids, origin, cell, pad: float = 0.0, faces=None):
-    """Yield candidate pairs (i < j) of faces in ``ids`` (ascending) whose boxes, grown by
-    ``pad``, overlap; each once. With ``faces`` (the mesh's (F, 3)), pairs sharing a vertex
-    are dropped first: on a surface mesh they are nearly all of a cell's pairs (98 % on the
-    bunny), and the vertex test is cheaper than the box test."""
-    if len(ids) < 2:
-        return
-    lo, hi = lo[ids] - pad, hi[ids] + pad   # local: row r is face ids[r]
-    local_faces = None if faces is None else faces[ids]
-    local = np.arange(len(ids))
-    key, owner = _cell_entries(lo, hi, local, origin, cell)
-    order = np.argsort(key, kind="stable")
-    key, owner = key[order], owner[order]
-    new = np.concatenate([[True], key[1:] != key[:-1]])
-    start = np.flatnonzero(new)
-    size = np.diff(np.concatenate([start, [len(owner)]]))
-    later = np.repeat(size, size) - (np.arange(len(owner)) - np.repeat(start, size)) - 1
-    for f, g in _chunks(later):
-        c = later[f:g]
-        i = np.repeat(np.arange(f, g), c)
-        j = i + 1 + (np.arange(len(i)) - np.repeat(np.cumsum(c) - c, c))
-        fi, fj, kk = owner[i], owner[j], key[i]
-        if local_faces is not None:
-            apart = _no_shared_vertex(local_faces[fi], local_faces[fj])
-            fi, fj, kk = fi[apart], fj[apart], kk[apart]
-        fi, fj = _keep(lo, hi, np.minimum(fi, fj), np.maximum(fi, fj), kk, origin, cell)
-        yield ids[fi], ids[fj]
 
 
 def _crossings(tri: np.ndarray, s: np.ndarray):
@@ -141,8 +55,9 @@ def _crossings(tri: np.ndarray, s: np.ndarray):
     return np.stack(pts, axis=1), np.stack(slots, axis=1)
 
 
-def triangle_pairs_segments(mesh: Mesh, fa: np.ndarray, fb: np.ndarray):
-    """Exact intersection segments of face pairs. Returns (p (S, 2, 3), keys (S, 2), fa, fb)."""
+def triangle_pairs_segments(mesh: Mesh, fa: np.ndarray, fb: np.ndarray, lock=None):
+    """Exact intersection segments of face pairs. Returns (p (S, 2, 3), keys (S, 2), fa, fb).
+    ``lock``: held while the mesh's edge table is first made (calls on several threads)."""
     v = mesh.vertices
     A, B = v[mesh.faces[fa]], v[mesh.faces[fb]]
     nA = _cross(A[:, 1] - A[:, 0], A[:, 2] - A[:, 0])
@@ -175,7 +90,11 @@ def triangle_pairs_segments(mesh: Mesh, fa: np.ndarray, fb: np.ndarray):
     good = (t_hi > t_lo) & (a_lo != a_hi) & (b_lo != b_hi)
     p_lo = np.where(lo_from_a[:, None], pa[r, a_lo], pb[r, b_lo])
     p_hi = np.where(hi_from_a[:, None], pa[r, a_hi], pb[r, b_hi])
-    fe = mesh.face_edges
+    if lock is None:
+        fe = mesh.face_edges
+    else:
+        with lock:
+            fe = mesh.face_edges
     nf = len(mesh.faces)
     # key: edge e (of the triangle the point comes from) crossing face f (the other one)
     key_lo = np.where(lo_from_a, fe[fa, ka[r, a_lo]] * nf + fb, fe[fb, kb[r, b_lo]] * nf + fa)
@@ -192,13 +111,6 @@ def _no_shared_vertex(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         for c in range(3):
             share |= a[:, r] == b[:, c]
     return ~share
-
-
-def _apart(faces: np.ndarray, fi: np.ndarray, fj: np.ndarray):
-    """The pairs that share no vertex: faces sharing one meet along their shared edge or
-    corner, not through each other."""
-    ok = _no_shared_vertex(faces[fi], faces[fj])
-    return fi[ok], fj[ok]
 
 
 SEPARATION = 1e-6  # relative plane distance beyond which rounding cannot make two faces cross
@@ -239,34 +151,51 @@ def _object_vertex_offsets(mesh: Mesh, offsets: np.ndarray):
     return None
 
 
-def _face_boxes(mesh: Mesh, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(K, 3) lower and upper corners of the given faces' boxes."""
-    v, t = mesh.vertices, mesh.faces[f]
-    p0, p1, p2 = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
-    return np.minimum(np.minimum(p0, p1), p2), np.maximum(np.maximum(p0, p1), p2)
+def _face_boxes(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """(3, F) lower and upper corners of every face's box, one row an axis."""
+    vt, ft = np.ascontiguousarray(mesh.vertices.T), np.ascontiguousarray(mesh.faces.T)
+    lo, hi = np.empty((3, len(mesh.faces))), np.empty((3, len(mesh.faces)))
+    for c in range(3):
+        x0, x1, x2 = vt[c][ft[0]], vt[c][ft[1]], vt[c][ft[2]]
+        np.minimum(np.minimum(x0, x1, out=lo[c]), x2, out=lo[c])
+        np.maximum(np.maximum(x0, x1, out=hi[c]), x2, out=hi[c])
+    return lo, hi
 
 
-def _object_bounds(mesh: Mesh, order: np.ndarray, offsets: np.ndarray, present: np.ndarray):
+def _object_bounds(mesh: Mesh, order: np.ndarray, offsets: np.ndarray, present: np.ndarray, face_lo=None,
+                   face_hi=None):
     """(n_obj, 3) lower and upper corners of each object's vertices: as Mesh.from_objects
     recorded them, else from the vertices its faces use (faces of object k: order[offsets[k]:
-    offsets[k + 1]]); empty objects get inverted boxes."""
+    offsets[k + 1]]), or from the faces' boxes (3, F) when given; empty objects get inverted
+    boxes."""
     known = mesh.assembly.bounds if mesh.assembly is not None else None
     if known is not None and len(known) == len(offsets) - 1:
         return known[:, 0], known[:, 1]
     lo = np.full((len(offsets) - 1, 3), np.inf)
     hi = np.full((len(offsets) - 1, 3), -np.inf)
+    if face_lo is not None and len(present):
+        for c in range(3):
+            lo[present, c] = np.minimum.reduceat(face_lo[c][order], offsets[present])
+            hi[present, c] = np.maximum.reduceat(face_hi[c][order], offsets[present])
+        return lo, hi
     for k in present:
         pts = mesh.vertices[mesh.faces[order[offsets[k]:offsets[k + 1]]].reshape(-1)]
         lo[k], hi[k] = pts.min(axis=0), pts.max(axis=0)
     return lo, hi
 
 
-def _translated(a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether points b (N, 3) are points a moved by one translation (to rounding)."""
+def _translated(a: np.ndarray, b: np.ndarray, size: float | None = None) -> bool:
+    """Whether points b (N, 3) are points a moved by one translation (to rounding). ``size``:
+    a's extent, max |a - a[0]|, when known."""
     if len(a) == 0 or len(b) != len(a):
         return False
+    if size is None:
+        size = float(np.abs(a - a[0]).max())
+    size = size or 1.0
+    d = b[:16] - a[:16]   # most non-copies differ in their first points already
+    if float(np.abs(d - d[0]).max()) > 1e-11 * size:
+        return False
     d = b - a
-    size = float(np.abs(a - a[0]).max()) or 1.0
     return float(np.abs(d - d[0]).max()) <= 1e-11 * size
 
 
@@ -287,12 +216,16 @@ def _find_copies(mesh: Mesh, order: np.ndarray, offsets: np.ndarray, present: np
         verts = np.unique(fv)
         local = np.searchsorted(verts, fv)
         bucket = firsts.setdefault((len(fv), len(verts)), [])
-        for r, r_verts, r_local in bucket:
-            if np.array_equal(local, r_local) and _translated(mesh.vertices[r_verts], mesh.vertices[verts]):
+        pts = None
+        for r, r_pts, r_size, r_local in bucket:
+            if pts is None:
+                pts = mesh.vertices[verts]
+            if np.array_equal(local, r_local) and _translated(r_pts, pts, r_size):
                 out[k] = r
                 break
         else:
-            bucket.append((k, verts, local))
+            pts = mesh.vertices[verts] if pts is None else pts
+            bucket.append((k, pts, float(np.abs(pts - pts[0]).max()) if len(pts) else 0.0, local))
     return out
 
 
@@ -310,81 +243,195 @@ def _objects_may_touch(mesh: Mesh) -> bool:
     return bool(overlap.any())
 
 
+def _search_faces(mesh, order, offsets, obj_lo, obj_hi, searched, lo, hi):
+    """(K,) ascending ids of the faces the search needs: every face of a searched object, and
+    of the others those inside their object's box overlap with another object's box; and the
+    faces of the objects either holds (whose sizes set the grid's cell)."""
+    n_obj = len(offsets) - 1
+    overlap = np.all((obj_lo[:, None] <= obj_hi[None]) & (obj_lo[None] <= obj_hi[:, None]), axis=2)
+    np.fill_diagonal(overlap, False)
+    need = np.zeros(len(mesh.faces), bool)
+    used = np.zeros(len(mesh.faces), bool)
+    for k in range(n_obj):
+        f = order[offsets[k]:offsets[k + 1]]
+        if searched[k]:
+            need[f] = used[f] = True
+            continue
+        if not overlap[k].any():
+            continue
+        used[f] = True
+        inside = np.zeros(len(f), bool)
+        for b in np.flatnonzero(overlap[k]):
+            olo, ohi = np.maximum(obj_lo[k], obj_lo[b]), np.minimum(obj_hi[k], obj_hi[b])
+            here = np.ones(len(f), bool)
+            for c in range(3):
+                here &= (lo[c][f] <= ohi[c]) & (hi[c][f] >= olo[c])
+            inside |= here
+        need[f[inside]] = True
+    return np.flatnonzero(need), (slice(None) if used.all() else np.flatnonzero(used))
+
+
+def _between_objects(lo, hi, ids, order, offsets, obj_lo, obj_hi, cell, origin):
+    """Yield candidate pairs (local indices into ids, faces of different objects) for every
+    pair of objects whose boxes overlap, from the faces inside that overlap."""
+    overlap = np.all((obj_lo[:, None] <= obj_hi[None]) & (obj_lo[None] <= obj_hi[:, None]), axis=2)
+    local = np.full(len(order), -1)
+    local[ids] = np.arange(len(ids))
+    for a, b in zip(*np.nonzero(np.triu(overlap, 1))):
+        olo, ohi = np.maximum(obj_lo[a], obj_lo[b]), np.minimum(obj_hi[a], obj_hi[b])
+        sides = []
+        for k in (a, b):
+            r = local[order[offsets[k]:offsets[k + 1]]]
+            r = r[r >= 0]   # ids holds every face inside an overlap
+            inside = np.ones(len(r), bool)
+            for c in range(3):
+                inside &= (lo[c][r] <= ohi[c]) & (hi[c][r] >= olo[c])
+            sides.append(r[inside])
+        sel = np.concatenate(sides)
+        side = np.arange(len(sel)) >= len(sides[0])
+        for i, j in cross_candidate_pairs(lo[:, sel], hi[:, sel], side, cell, origin):
+            yield sel[i], sel[j]
+
+
+def _boxes_meet(lo, hi, i, j):
+    """(K,) True where boxes i and j overlap. lo, hi: (3, N) coordinates, one row an axis."""
+    ok = lo[0][i] <= hi[0][j]
+    ok &= lo[0][j] <= hi[0][i]
+    for c in (1, 2):
+        ok &= lo[c][i] <= hi[c][j]
+        ok &= lo[c][j] <= hi[c][i]
+    return ok
+
+
+def _share_vertex(fv, i, j):
+    """(K,) True where faces i and j (rows of fv (3, N), one row a corner) share a vertex."""
+    a0, a1, a2 = fv[0][i], fv[1][i], fv[2][i]
+    out = np.zeros(len(i), bool)
+    for c in range(3):
+        b = fv[c][j]
+        out |= (a0 == b) | (a1 == b) | (a2 == b)
+    return out
+
+
 def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Segments, np.ndarray]:
     """Intersection lines between objects (and inside each object when ``within_objects``).
-    Returns the segments and the (S, 2) face pairs they come from."""
+    Returns the segments and the (S, 2) face pairs they come from.
+
+    Pairs of one object are searched with boxes grown by a pad, and those not safely apart
+    are kept for its translated copies, which re-test only them (no search of their own)."""
     if not within_objects and not _objects_may_touch(mesh):
         return Segments.empty(), np.zeros((0, 2), np.int64)
     n_obj = len(mesh.object_names)
     fo = mesh.face_object
     order, offsets, present, grouped = _object_faces(mesh)
     vert_off = _object_vertex_offsets(mesh, offsets) if grouped else None
-    # face boxes only where some search needs them (np.empty leaves the other rows untouched)
-    lo, hi = np.empty((len(fo), 3)), np.empty((len(fo), 3))
-    filled = np.zeros(n_obj, bool)
-
-    def boxes(objs):
-        for k in objs:
-            if not filled[k]:
-                f = order[offsets[k]:offsets[k + 1]]
-                lo[f], hi[f] = _face_boxes(mesh, f)
-                filled[k] = True
-
-    obj_lo, obj_hi = _object_bounds(mesh, order, offsets, present)
-    overlap = np.all((obj_lo[:, None] <= obj_hi[None]) & (obj_lo[None] <= obj_hi[:, None]), axis=2)
-    np.fill_diagonal(overlap, False)
-    touching = list(zip(*np.nonzero(np.triu(overlap))))
-    copy_of = _find_copies(mesh, order, offsets, present, vert_off) if within_objects else list(range(n_obj))
-    searched = [k for k in present if copy_of[k] == k] if within_objects else []
-    boxes(sorted({int(k) for pair in touching for k in pair} | set(searched)))
-    sample = order[np.concatenate([np.arange(offsets[k], offsets[k + 1]) for k in np.flatnonzero(filled)]
-                                  + [np.zeros(0, np.int64)])]
-    ext = (hi[sample] - lo[sample]).max(axis=1)
+    lo, hi = _face_boxes(mesh)
+    obj_lo, obj_hi = _object_bounds(mesh, order, offsets, present, lo, hi)
+    copy_of = _find_copies(mesh, order, offsets, present, vert_off) if within_objects and len(present) > 1 \
+        else list(range(n_obj))
+    searched = np.zeros(n_obj, bool)
+    if within_objects:
+        searched[[k for k in present if copy_of[k] == k]] = True
+    has_copy = np.zeros(n_obj, bool)
+    has_copy[[r for k, r in enumerate(copy_of) if r != k]] = True
+    ids, used = _search_faces(mesh, order, offsets, obj_lo, obj_hi, searched, lo, hi)
+    ext = np.maximum(np.maximum(hi[0] - lo[0], hi[1] - lo[1]), hi[2] - lo[2])[used]
     cell = 1.0 * float(np.median(ext)) if len(ext) else 1.0
     cell = max(cell, mesh.diagonal * 1e-9)
-    cell = max(cell, 2.0 * float((mesh.bounds[1] - mesh.bounds[0]).max()) / (1 << (AXIS_BITS - 1)))
-    origin = mesh.bounds[0] - cell  # cell coordinates from 0 to under 2 ** AXIS_BITS
+    # one object's boxes a little larger: a copy's rounding cannot add a pair
+    pad = 1e-6 * max(cell, 2.0 * float((mesh.bounds[1] - mesh.bounds[0]).max()) / (1 << 20))
+    cell = max(cell, min_base(mesh.bounds[0], mesh.bounds[1]))
+    origin = mesh.bounds[0] - cell  # cell coordinates from 1 on
+    whole = len(ids) == len(fo)           # ids is every face: local index = face id
+    if not whole:
+        lo, hi = lo[:, ids], hi[:, ids]   # local: column r is face ids[r]
     faces = mesh.faces
+    fv = np.ascontiguousarray(faces[ids].T.astype(np.int32 if len(mesh.vertices) < 2 ** 31 else np.int64))
+    local_obj = fo[ids]
+    position = None
+    if has_copy.any():   # each face's index among its object's faces
+        position = np.empty(len(fo), np.int64)
+        position[order] = np.arange(len(fo)) - np.repeat(offsets[:-1], np.diff(offsets))
     parts_p, parts_k, parts_a, parts_b = [], [], [], []
+    unsafe_o, unsafe_i, unsafe_j = [], [], []   # per searched object with copies: pairs a copy must re-test
 
     def exact(fi, fj):
-        fi, fj = _apart(faces, fi, fj)
         p, k, fa, fb = triangle_pairs_segments(mesh, fi, fj)
         parts_p.append(p)
         parts_k.append(k)
         parts_a.append(fa)
         parts_b.append(fb)
 
-    for a, b in touching:  # between objects: only inside their boxes' overlap
-        olo, ohi = np.maximum(obj_lo[a], obj_lo[b]), np.minimum(obj_hi[a], obj_hi[b])
-        side = []
-        for k in (a, b):
-            f = order[offsets[k]:offsets[k + 1]]
-            lf, hf = lo[f], hi[f]
-            inside = np.ones(len(f), bool)
-            for c in range(3):
-                inside &= (lf[:, c] <= ohi[c]) & (hf[:, c] >= olo[c])
-            side.append(f[inside])
-        for fi, fj in cross_pairs(lo, hi, side[0], side[1], origin, cell):
-            exact(np.minimum(fi, fj), np.maximum(fi, fj))
-    if within_objects:
-        unsafe: dict[int, tuple] = {}   # per searched object: its pairs a copy must re-test
+    within = bool(searched.any())
+    if within:   # the boxes pairs inside one object are hashed and tested with
+        lo_pad, hi_pad = lo - pad, hi + pad
+        if n_obj == 1:
+            lo = hi = None
+
+    def narrow(i, j):
+        """The exact test of one chunk of candidates: (p, keys, fa, fb) and its unsafe pairs."""
+        keep = ~_share_vertex(fv, i, j)   # most candidates on a surface are neighbours
+        i, j = i[keep], j[keep]
+        if n_obj > 1:
+            oi = local_obj[i]
+            same = oi == local_obj[j]
+            if within:
+                keep = (~same | searched[oi]) & _boxes_meet(lo_pad, hi_pad, i, j)
+                keep[keep] = same[keep] | _boxes_meet(lo, hi, i[keep], j[keep])
+            else:
+                keep = ~same & _boxes_meet(lo, hi, i, j)
+            i, j, same = i[keep], j[keep], same[keep]
+        else:
+            same = True
+            keep = _boxes_meet(lo_pad, hi_pad, i, j)
+            i, j = i[keep], j[keep]
+        fi, fj = (i, j) if whole else (ids[i], ids[j])
+        fi, fj = np.minimum(fi, fj), np.maximum(fi, fj)
+        out = triangle_pairs_segments(mesh, fi, fj, edges_lock)
+        unsafe = None
+        if position is not None:
+            mine = same & has_copy[fo[fi]]
+            mi, mj = fi[mine], fj[mine]
+            near = ~_safely_separated(mesh, mi, mj)
+            unsafe = fo[mi[near]], position[mi[near]], position[mj[near]]
+        return out, unsafe
+
+    def collect(result):
+        (p, k, fa, fb), unsafe = result
+        parts_p.append(p)
+        parts_k.append(k)
+        parts_a.append(fa)
+        parts_b.append(fb)
+        if unsafe is not None:
+            unsafe_o.append(unsafe[0])
+            unsafe_i.append(unsafe[1])
+            unsafe_j.append(unsafe[2])
+
+    if within:
+        found = candidate_pairs(lo_pad, hi_pad, cell, origin)
+    else:   # between objects only: each pair of touching objects, no pair inside one formed
+        found = _between_objects(lo, hi, ids, order, offsets, obj_lo, obj_hi, cell, origin)
+    edges_lock = threading.Lock()
+    # the exact tests of one chunk run beside the search for the next (numpy releases the GIL),
+    # at most two chunks in flight: results are taken in order, memory stays bounded
+    with ThreadPoolExecutor(max_workers=WORKERS) as pool:
+        pending: deque = deque()
+        for i, j in found:
+            pending.append(pool.submit(narrow, i, j))
+            while len(pending) > WORKERS:
+                collect(pending.popleft().result())
+        while pending:
+            collect(pending.popleft().result())
+    if position is not None:
+        uo, ui, uj = (np.concatenate(x + [np.zeros(0, np.int64)]) for x in (unsafe_o, unsafe_i, unsafe_j))
+        by = np.argsort(uo, kind="stable")
+        uo, ui, uj = uo[by], ui[by], uj[by]
+        cut = np.searchsorted(uo, np.arange(n_obj + 1))
         for k in present:
-            own = order[offsets[k]:offsets[k + 1]]          # ascending: local index = position
             r = copy_of[k]
             if r != k:
-                li, lj = unsafe[r]
-                exact(own[li], own[lj])
-                continue
-            keep_i, keep_j = [], []
-            pad = 1e-6 * cell  # boxes a little larger: a copy's rounding cannot add a pair
-            for fi, fj in self_pairs(lo, hi, own, origin, cell, pad, faces):  # no shared vertex
-                exact(fi, fj)
-                near = ~_safely_separated(mesh, fi, fj)
-                keep_i.append(np.searchsorted(own, fi[near]))
-                keep_j.append(np.searchsorted(own, fj[near]))
-            unsafe[k] = (np.concatenate(keep_i + [np.zeros(0, np.int64)]),
-                         np.concatenate(keep_j + [np.zeros(0, np.int64)]))
+                own = order[offsets[k]:offsets[k + 1]]
+                exact(own[ui[cut[r]:cut[r + 1]]], own[uj[cut[r]:cut[r + 1]]])
     if not parts_p or sum(len(x) for x in parts_p) == 0:
         return Segments.empty(), np.zeros((0, 2), np.int64)
     p = np.concatenate(parts_p)

@@ -1,0 +1,263 @@
+"""Broad phase of the intersection search: the pairs of boxes that overlap, from a multi-level
+uniform grid, so that a scene mixing big and small faces costs what its overlaps cost.
+
+Levels: level 0 has cells of ``base``, level L of ``base * 2 ** L``; a box of extent e (its
+longest side) sits at the first level with e <= cell, so it touches at most two cells an axis
+there. Two boxes of one level meet in a cell both touch; a box of a finer level is hashed at
+the coarser one's cells too (only where that level has boxes).
+
+In a cell, entries are sorted by their box's low x (quantized inside the cell, rounding kept
+monotone), so each entry pairs only with the later ones that start before its box ends (a
+sweep over x, with no sort per cell). A pair is kept in one cell only: the one holding the low
+corner of the two boxes' overlap, known from a 3-bit mask per (box, cell) entry (bit c: the
+cell is the box's first along axis c): the pair's cell holds it when the masks OR to 7. Pairs
+come in chunks of about PAIR_CHUNK, never all at once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+CELL_BITS = 14     # cell coordinates an axis (level 0 has under 2 ** CELL_BITS cells across)
+X_BITS = 63 - 3 * CELL_BITS - 1   # the quantized low x inside a cell, below the cell key
+_TOP = (1 << X_BITS) - 1
+PAIR_CHUNK = 1 << 20
+SWEEP_BLOCK = 1 << 19   # probes walked together
+BLOCKS = 32             # neighbourhoods an axis for the levels' smoothing
+SMOOTH_SHARE = 0.75
+MAX_LEVEL = 40
+
+_OFFSETS = np.array([(dx, dy, dz) for dz in (0, 1) for dy in (0, 1) for dx in (0, 1)], np.int64)   # (8, 3)
+_OFFSET_KEY = ((_OFFSETS[:, 0] << (2 * CELL_BITS)) | (_OFFSETS[:, 1] << CELL_BITS) | _OFFSETS[:, 2]) << X_BITS
+_OFFSET_MASK = ((_OFFSETS == 0) * np.array([1, 2, 4])).sum(axis=1).astype(np.uint8)
+# _FITS[s, o]: offset o stays inside a box spanning 1 + bit c of s cells along axis c
+_FITS = np.array([[bool(np.all(_OFFSETS[o] <= [(s >> c) & 1 for c in range(3)])) for o in range(8)]
+                  for s in range(8)])
+
+
+def min_base(lo: np.ndarray, hi: np.ndarray) -> float:
+    """The smallest level-0 cell for boxes within lo (3,) .. hi (3,): cell coordinates (one
+    cell of margin each side) stay under 2 ** CELL_BITS."""
+    return 2.0 * float((hi - lo).max()) / (1 << (CELL_BITS - 1))
+
+
+def box_levels(lo: np.ndarray, hi: np.ndarray, base: float, pad: float = 0.0) -> np.ndarray:
+    """(N,) int level of each box (lo, hi (3, N)) grown by pad: the smallest L >= 0 with
+    extent <= base * 2 ** L."""
+    ext = np.maximum(np.maximum(hi[0] - lo[0], hi[1] - lo[1]), hi[2] - lo[2]) + 2 * pad
+    with np.errstate(divide="ignore"):
+        lev = np.ceil(np.log2(np.maximum(ext, 1e-300) / base))
+    lev = np.clip(lev, 0, MAX_LEVEL).astype(np.int64)
+    lev += ext > base * np.exp2(lev)    # log2 rounding: a box must fit its level's cell
+    return lev
+
+
+def _entries(lo: np.ndarray, hi: np.ndarray, ids: np.ndarray, pad: float, origin: np.ndarray, cell: float):
+    """Every (sort key, box index into ids, low-corner mask, quantized high x) of the cells
+    that each box ids of lo, hi (3, N), grown by pad, touches. Sort key: the cell's packed
+    coordinates, then the box's quantized low x inside it (0 past its first cell); the high x
+    is quantized the same way (the top value before its last cell)."""
+    a, span = [], []
+    for c in range(3):
+        fa = (lo[c][ids] - pad - origin[c]) / cell
+        fb = (hi[c][ids] + pad - origin[c]) / cell
+        ac, bc = np.floor(fa), np.floor(fb)
+        if c == 0:
+            qlo = np.minimum(np.floor((fa - ac) * (1 << X_BITS)), _TOP).astype(np.int64)
+            qhi = np.minimum(np.floor((fb - bc) * (1 << X_BITS)), _TOP).astype(np.int64)
+        a.append(ac.astype(np.int64))
+        span.append((bc - ac).astype(np.int64))
+    packed = (((a[0] << (2 * CELL_BITS)) | (a[1] << CELL_BITS) | a[2]) << X_BITS)
+    wide = np.flatnonzero((span[0] > 1) | (span[1] > 1) | (span[2] > 1))
+    if len(wide) == 0:   # the usual case: at most 2 cells an axis
+        return _small_entries(packed, qlo, qhi, span[0] | (span[1] << 1) | (span[2] << 2))
+    small = np.flatnonzero((span[0] <= 1) & (span[1] <= 1) & (span[2] <= 1))
+    parts = [_small_entries(packed[small], qlo[small], qhi[small],
+                            span[0][small] | (span[1][small] << 1) | (span[2][small] << 2)),
+             _wide_entries(packed[wide], qlo[wide], qhi[wide], [x[wide] for x in span])]
+    return (np.concatenate([parts[0][0], parts[1][0]]), np.concatenate([small[parts[0][1]], wide[parts[1][1]]]),
+            np.concatenate([parts[0][2], parts[1][2]]), np.concatenate([parts[0][3], parts[1][3]]))
+
+
+def _wide_entries(packed, qlo, qhi, span):
+    """_entries for boxes of any span (cells an axis, less one: span (3,) of (N,))."""
+    count = (span[0] + 1) * (span[1] + 1) * (span[2] + 1)
+    owner = np.repeat(np.arange(len(packed)), count)
+    k = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+    sx, sy = span[0][owner] + 1, span[1][owner] + 1
+    dx, dy, dz = k % sx, (k // sx) % sy, k // (sx * sy)
+    key = packed[owner] + (((dx << (2 * CELL_BITS)) | (dy << CELL_BITS) | dz) << X_BITS)
+    key += np.where(dx == 0, qlo[owner], 0)
+    mask = (dx == 0).astype(np.uint8) | ((dy == 0).astype(np.uint8) << 1) | ((dz == 0).astype(np.uint8) << 2)
+    return key, owner, mask, np.where(dx == sx - 1, qhi[owner], _TOP)
+
+
+def _small_entries(packed, qlo, qhi, code):
+    """_entries for boxes spanning at most 2 cells an axis (``code`` (N,): bit c set where the
+    box spans two along axis c): boxes of one code are expanded together, slot by slot."""
+    code = code.astype(np.uint8)
+    by = np.argsort(code, kind="stable")   # a radix sort on bytes
+    cut = np.searchsorted(code[by], np.arange(9))
+    n = int(np.bincount(code, minlength=8) @ _FITS.sum(axis=1))
+    key, owner = np.empty(n, np.int64), np.empty(n, np.int64)
+    mask, top = np.empty(n, np.uint8), np.empty(n, np.int64)
+    at = 0
+    for c in range(8):
+        g = by[cut[c]:cut[c + 1]]
+        if len(g) == 0:
+            continue
+        p0, pq, qh = packed[g], packed[g] + qlo[g], qhi[g]
+        for slot in np.flatnonzero(_FITS[c]):
+            dx = _OFFSETS[slot, 0]
+            end = at + len(g)
+            np.add(pq if dx == 0 else p0, _OFFSET_KEY[slot], out=key[at:end])
+            owner[at:end] = g
+            mask[at:end] = _OFFSET_MASK[slot]
+            top[at:end] = qh if dx == (c & 1) else _TOP
+            at = end
+    return key, owner, mask, top
+
+
+def _sorted(key, owner, mask, qhi):
+    order = np.argsort(key)
+    return key[order], owner[order], mask[order], qhi[order]
+
+
+def _pairs(key, owner, mask, qhi, probe_key, probe_owner, probe_mask, probe_qhi, same: bool):
+    """Pairs (probe box, box) of entries in one cell whose quantized x ranges meet, each in
+    the cell owning it. ``same``: the probes are the entries themselves (each pair once).
+
+    Sorted by (cell, low x), an entry's partners are the run of entries from the first of
+    its cell (the next entry when ``same``) up to the last whose key is within its limit
+    (its cell, its high x): the runs are walked one step at a time for all probes at once,
+    dropping the probes whose run has ended (no binary search, no index arithmetic)."""
+    sentinel = np.append(key, np.iinfo(np.int64).max)
+    parts_i, parts_j, size = [], [], 0
+    for s in range(0, len(probe_key), SWEEP_BLOCK):
+        pk = probe_key[s:s + SWEEP_BLOCK]
+        lim = (pk & ~_TOP) | probe_qhi[s:s + SWEEP_BLOCK]
+        p = np.arange(s, s + len(pk))
+        j = p + 1 if same else np.searchsorted(key, pk & ~_TOP, side="left")
+        while len(p):
+            ok = sentinel[j] <= lim
+            p, j, lim = p[ok], j[ok], lim[ok]
+            own = (probe_mask[p] | mask[j]) == 7
+            parts_i.append(probe_owner[p[own]])
+            parts_j.append(owner[j[own]])
+            size += len(parts_i[-1])
+            if size >= PAIR_CHUNK:
+                yield np.concatenate(parts_i), np.concatenate(parts_j)
+                parts_i, parts_j, size = [], [], 0
+            j = j + 1
+    if size:
+        yield np.concatenate(parts_i), np.concatenate(parts_j)
+
+
+def _occupied_near(key: np.ndarray, probe_key: np.ndarray) -> np.ndarray:
+    """(P,) True where a probe's low-corner cell is a cell of ``key`` or one below it (along any
+    axes): the only probes whose cells (a box at most two cells wide an axis) can meet one."""
+    cells = np.unique(key >> X_BITS)
+    d = np.array([-1, 0])
+    near = (d[:, None, None] << (2 * CELL_BITS)) + (d[None, :, None] << CELL_BITS) + d[None, None, :]
+    around = np.unique((cells[:, None] + near.reshape(1, -1)).reshape(-1))
+    pos = np.clip(np.searchsorted(around, probe_key), 0, len(around) - 1)
+    return around[pos] == probe_key
+
+
+def _smoothed(lo, lev, origin, extent):
+    """Levels raised by one where most boxes of their neighbourhood (one of BLOCKS ** 3 blocks
+    over the scene) sit one level up: a surface whose faces straddle a level boundary is then
+    hashed at one level, with no probing across levels (a box may sit above its own level,
+    never below). extent: the scene's largest side."""
+    top = int(lev.max())
+    if top == 0:
+        return lev
+    size = extent / BLOCKS * (1 + 1e-9)
+    block = np.zeros(len(lev), np.int64)
+    for c in range(3):
+        block = block * BLOCKS + np.clip(((lo[c] - origin[c]) / size).astype(np.int64), 0, BLOCKS - 1)
+    table = np.bincount(block * (top + 1) + lev, minlength=BLOCKS ** 3 * (top + 1)).reshape(-1, top + 1)
+    cum = np.cumsum(table, axis=1)
+    usual = np.argmax(cum >= SMOOTH_SHARE * cum[:, -1:], axis=1)    # most boxes of a block are at most here
+    return np.maximum(lev, np.minimum(usual[block], lev + 1))
+
+
+def _capped(lo, hi, lev, base, origin, pad):
+    """The levels with the few biggest boxes hashed at a finer level than their own (in more
+    cells): a big thin face is then paired only with what lies near it, not with all of a big
+    cell. The cap is the finest level at which those boxes add at most one entry per box."""
+    top = int(lev.max())
+    counts = np.bincount(lev, minlength=top + 1)
+    for cap in range(top):
+        if counts[cap + 1:].sum() * 8 > len(lev):
+            continue
+        big = np.flatnonzero(lev > cap)
+        cell = base * 2.0 ** cap
+        n = np.ones(len(big))
+        for c in range(3):
+            n *= np.floor((hi[c][big] + pad - origin[c]) / cell) - np.floor((lo[c][big] - pad - origin[c]) / cell) + 1
+        if n.sum() <= len(lev):
+            lev = lev.copy()
+            lev[big] = cap
+            return lev
+    return lev
+
+
+def candidate_pairs(lo: np.ndarray, hi: np.ndarray, base: float, origin: np.ndarray, pad: float = 0.0):
+    """Yield chunks (i, j) of box indices (each unordered pair once, i != j) sharing the grid
+    cell that holds the low corner of their overlap: every pair of boxes (lo, hi (3, N), one
+    row an axis), grown by ``pad``, that overlap, and some that do not (the caller tests the
+    boxes).
+
+    ``base``: level-0 cell size, at least :func:`min_base`; ``origin`` (3,): a cell or more
+    below every box."""
+    if lo.shape[1] < 2:
+        return
+    lev = box_levels(lo, hi, base, pad)
+    lev = _capped(lo, hi, _smoothed(lo, lev, origin, float((hi.max(axis=1) - origin).max())), base, origin, pad)
+    order = np.argsort(lev, kind="stable")
+    top = int(lev.max())
+    bounds = np.searchsorted(lev[order], np.arange(top + 2))
+    for m in range(top + 1):
+        here = order[bounds[m]:bounds[m + 1]]
+        if len(here) == 0:
+            continue
+        cell = base * 2.0 ** m
+        key, owner, mask, qhi = _sorted(*_entries(lo, hi, here, pad, origin, cell))
+        owner = here[owner]
+        yield from _pairs(key, owner, mask, qhi, key, owner, mask, qhi, True)
+        finer = order[:bounds[m]]
+        if len(finer) == 0:
+            continue
+        if 8 * len(here) < len(finer):   # few coarse boxes: only the finer ones near them
+            a = [np.floor((lo[c][finer] - pad - origin[c]) / cell).astype(np.int64) for c in range(3)]
+            packed = (a[0] << (2 * CELL_BITS)) | (a[1] << CELL_BITS) | a[2]
+            finer = finer[_occupied_near(key, packed)]
+        fk, fo, fm, fq = _entries(lo, hi, finer, pad, origin, cell)
+        yield from _pairs(key, owner, mask, qhi, fk, finer[fo], fm, fq, False)
+
+
+def cross_candidate_pairs(lo: np.ndarray, hi: np.ndarray, side: np.ndarray, base: float, origin: np.ndarray):
+    """Like :func:`candidate_pairs`, but only pairs (i, j) with i on side 0 and j on side 1
+    (``side`` (N,) bool, True for side 1): each side's boxes of a level are probed by the
+    other side's boxes of that level or finer, so no pair within a side is ever formed."""
+    if lo.shape[1] < 2 or side.all() or not side.any():
+        return
+    own = box_levels(lo, hi, base)
+    lev = _capped(lo, hi, own, base, origin, 0.0)
+    for m in range(int(lev.max()) + 1):
+        cell = base * 2.0 ** m
+        for s in (False, True):   # entries of side s at level m; probes of the other side
+            here = np.flatnonzero((lev == m) & (side == s))
+            probes = np.flatnonzero((lev <= m if s else lev < m) & (side != s))
+            if len(here) == 0 or len(probes) == 0:
+                continue
+            key, owner, mask, qhi = _sorted(*_entries(lo, hi, here, 0.0, origin, cell))
+            owner = here[owner]
+            if 8 * len(here) < len(probes):   # few boxes: only the probes near them (and the big ones)
+                a = [np.floor((lo[c][probes] - origin[c]) / cell).astype(np.int64) for c in range(3)]
+                near = _occupied_near(key, (a[0] << (2 * CELL_BITS)) | (a[1] << CELL_BITS) | a[2])
+                probes = probes[near | (own[probes] > m)]
+            pk, po, pm, pq = _entries(lo, hi, probes, 0.0, origin, cell)
+            for i, j in _pairs(key, owner, mask, qhi, pk, probes[po], pm, pq, False):
+                yield (i, j) if s else (j, i)   # side 0 first

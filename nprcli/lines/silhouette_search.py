@@ -74,7 +74,10 @@ class SearchMesh:
     that edge does not have exactly two faces; flip (F, 3) int8: -1 where the two faces run the
     edge the same way (their facing signs compare turned around); face_edges (F, 3) int32;
     bound (F + 1,) float32: the largest chord |n_f - n_g| to a neighbour; edge_faces (E, 2)
-    int32 (F for no second face); cdf (E,) cumulative sampling weight."""
+    int32 (F for no second face); corners, corners_next (F, 3) int32: the face's vertices and
+    the next ones round it (face edge k runs from corners[:, k] to corners_next[:, k]);
+    first_corner (F, 3), normals (F, 3): the facing test's inputs; cdf (E,) cumulative sampling
+    weight."""
 
     def __init__(self, mesh: Mesh, weights: np.ndarray | None = None):
         self.mesh = mesh
@@ -96,6 +99,12 @@ class SearchMesh:
         chord = np.sqrt(np.maximum(2.0 - 2.0 * mesh.edge_cos_dihedral, 0.0)).astype(np.float32)
         chord[~two] = 0.0
         self.bound = np.append(chord[fe].max(axis=1), np.float32(0.0))
+        self.corners = np.ascontiguousarray(mesh.faces, dtype=np.int32)
+        self.corners_next = self.corners[:, [1, 2, 0]]
+        self.first_corner = mesh.vertices[mesh.faces[:, 0]]          # (F, 3): the facing test's point
+        # made once and kept on the mesh (the stages after the search gather from it too): a
+        # mesh whose normals are not made would compute them again for every subset asked
+        self.normals = mesh.face_normals
         w = dihedral_weights(mesh) if weights is None else np.asarray(weights, np.float64)
         self.cdf = np.cumsum(w)
         self.sampleable = int((w > 0).sum())
@@ -126,10 +135,10 @@ class _Stamps:
         n = sm.n_faces + 1
         self.frame = 0
         self.round = 0
-        self.evaluated = np.zeros(n, np.int32)    # t: sign and cos hold frame t's facing
+        self.evaluated = np.zeros(n, np.int32)    # t: sign and inband hold frame t's facing
         self.taken = np.zeros(n, np.int32)        # flood round that took the face in
         self.sign = np.zeros(n, np.int8)
-        self.cos = np.zeros(n, np.float32)        # |n·v| / |v|
+        self.inband = np.zeros(n, bool)           # |n·v| / |v| under the band bound
         self.face_scratch = np.zeros(n, np.int32)
         self.tested = np.zeros(len(sm.edge_faces), np.int32)
         self.edge_scratch = np.zeros(len(sm.edge_faces), np.int32)
@@ -154,22 +163,24 @@ class _Frame:
         self.explicit: list[np.ndarray] = []
 
     def evaluate(self, faces: np.ndarray) -> None:
-        """Facing sign and |cos| of the faces not evaluated yet this frame."""
+        """Facing sign (and whether the face is in the band) of the faces not evaluated yet
+        this frame."""
         s = self.s
         need = faces[s.evaluated[faces] != self.t]
         if len(need) == 0:
             return
         need = _dedupe(need, s.face_scratch)
         s.evaluated[need] = self.t
-        mesh = self.m.mesh
-        p = mesh.vertices[mesh.faces[need, 0]]
-        dot = self.camera.view_dot(mesh.normals_of(need), p)
+        p = self.m.first_corner[need]
+        dot = self.camera.view_dot(self.m.normals[need], p)
         s.sign[need] = np.sign(dot)
-        if self.camera.ortho:
-            s.cos[need] = np.abs(dot)
-        else:
-            v = self.camera.eye - p
-            s.cos[need] = np.abs(dot) / np.maximum(np.sqrt(np.einsum("ij,ij->i", v, v)), 1e-300)
+        if self.band > 0:   # |dot| / |v| < band x bound, squared (no root)
+            lim = self.m.bound[need] * np.float32(self.band)
+            lim = lim.astype(np.float64) ** 2
+            if not self.camera.ortho:
+                v = self.camera.eye - p
+                lim *= np.einsum("ij,ij->i", v, v)
+            s.inband[need] = dot * dot < lim
         self.faces_evaluated += len(need)
 
     def test(self, edges: np.ndarray) -> np.ndarray:
@@ -196,7 +207,6 @@ class _Frame:
         notes), one ring of faces per round."""
         s, m, t = self.s, self.m, self.t
         pad = m.n_faces
-        faces = m.mesh.faces
         front = m.edge_faces[seeds].reshape(-1)
         front = front[s.taken[front] < self.first_round]
         front = _dedupe(front, s.face_scratch) if len(front) else front
@@ -213,18 +223,16 @@ class _Frame:
             fresh = taken < self.first_round                           # not taken this frame
             # each edge counted once: from the side taken first, or the lower id in one round
             self.count += int(np.count_nonzero(valid & (fresh | ((taken == rid) & (front[:, None] < nb)))))
-            corners = faces[front]
+            corners, nxt_corners = m.corners[front], m.corners_next[front]
             if sil.any():
                 self.found.append(m.face_edges[front][sil])
                 s.on_loop[corners[sil]] = t
-                s.on_loop[np.roll(corners, -1, axis=1)[sil]] = t
-            ends = s.on_loop[corners] == t
-            touches = ends | np.roll(ends, -1, axis=1)                 # edge k: corners k, k+1
-            free = valid & fresh
-            join = free & (sil | touches)
+                s.on_loop[nxt_corners[sil]] = t
+            touches = (s.on_loop[corners] == t) | (s.on_loop[nxt_corners] == t)
+            near = sil | touches
             if self.band > 0:
-                join |= free & (s.cos[nb] < self.band * m.bound[nb])
-            nxt = nb[join]
+                near |= s.inband[nb]
+            nxt = nb[valid & fresh & near]
             front = _dedupe(nxt, s.face_scratch) if len(nxt) else nxt
 
     def result(self, seeds: int, sampled: int) -> SearchResult:

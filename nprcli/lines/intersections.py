@@ -13,17 +13,11 @@ that pair is the chaining key (snapped to positions, see ``intersection_segments
 
 from __future__ import annotations
 
-import threading
-from collections import deque
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
 
 from nprcli.lines.broad_phase import candidate_pairs, cross_candidate_pairs, min_base
 from nprcli.lines.features import TYPE_CODE, Segments
 from nprcli.mesh.mesh import Mesh
-
-WORKERS = 2   # threads for the exact tests (the machine's cores; the search runs beside them)
 
 
 def _cross(a, b):
@@ -55,9 +49,8 @@ def _crossings(tri: np.ndarray, s: np.ndarray):
     return np.stack(pts, axis=1), np.stack(slots, axis=1)
 
 
-def triangle_pairs_segments(mesh: Mesh, fa: np.ndarray, fb: np.ndarray, lock=None):
-    """Exact intersection segments of face pairs. Returns (p (S, 2, 3), keys (S, 2), fa, fb).
-    ``lock``: held while the mesh's edge table is first made (calls on several threads)."""
+def triangle_pairs_segments(mesh: Mesh, fa: np.ndarray, fb: np.ndarray):
+    """Exact intersection segments of face pairs. Returns (p (S, 2, 3), keys (S, 2), fa, fb)."""
     v = mesh.vertices
     A, B = v[mesh.faces[fa]], v[mesh.faces[fb]]
     nA = _cross(A[:, 1] - A[:, 0], A[:, 2] - A[:, 0])
@@ -90,11 +83,7 @@ def triangle_pairs_segments(mesh: Mesh, fa: np.ndarray, fb: np.ndarray, lock=Non
     good = (t_hi > t_lo) & (a_lo != a_hi) & (b_lo != b_hi)
     p_lo = np.where(lo_from_a[:, None], pa[r, a_lo], pb[r, b_lo])
     p_hi = np.where(hi_from_a[:, None], pa[r, a_hi], pb[r, b_hi])
-    if lock is None:
-        fe = mesh.face_edges
-    else:
-        with lock:
-            fe = mesh.face_edges
+    fe = mesh.face_edges
     nf = len(mesh.faces)
     # key: edge e (of the triangle the point comes from) crossing face f (the other one)
     key_lo = np.where(lo_from_a, fe[fa, ka[r, a_lo]] * nf + fb, fe[fb, kb[r, b_lo]] * nf + fa)
@@ -271,10 +260,12 @@ def _search_faces(mesh, order, offsets, obj_lo, obj_hi, searched, lo, hi):
     return np.flatnonzero(need), (slice(None) if used.all() else np.flatnonzero(used))
 
 
-def _between_objects(lo, hi, ids, order, offsets, obj_lo, obj_hi, cell, origin):
+def _between_objects(lo, hi, ids, order, offsets, obj_lo, obj_hi, cell, origin, skip):
     """Yield candidate pairs (local indices into ids, faces of different objects) for every
-    pair of objects whose boxes overlap, from the faces inside that overlap."""
+    pair of objects whose boxes overlap, but those with both objects in ``skip`` (n_obj,),
+    from the faces inside that overlap."""
     overlap = np.all((obj_lo[:, None] <= obj_hi[None]) & (obj_lo[None] <= obj_hi[:, None]), axis=2)
+    overlap &= ~(skip[:, None] & skip[None, :])
     local = np.full(len(order), -1)
     local[ids] = np.arange(len(ids))
     for a, b in zip(*np.nonzero(np.triu(overlap, 1))):
@@ -291,6 +282,22 @@ def _between_objects(lo, hi, ids, order, offsets, obj_lo, obj_hi, cell, origin):
         side = np.arange(len(sel)) >= len(sides[0])
         for i, j in cross_candidate_pairs(lo[:, sel], hi[:, sel], side, cell, origin):
             yield sel[i], sel[j]
+
+
+def _candidates(lo, hi, lo_pad, hi_pad, ids, local_obj, searched, order, offsets, obj_lo, obj_hi, cell, origin):
+    """Yield candidate pairs (local indices into ids): inside and between the searched objects
+    from one grid of their faces (boxes grown by the pad), and between any other two objects
+    from the faces inside their boxes' overlap."""
+    if searched.any():
+        mine = searched[local_obj]
+        if mine.all():
+            yield from candidate_pairs(lo_pad, hi_pad, cell, origin)
+        else:
+            sub = np.flatnonzero(mine)
+            for i, j in candidate_pairs(lo_pad[:, sub], hi_pad[:, sub], cell, origin):
+                yield sub[i], sub[j]
+    if lo is not None:
+        yield from _between_objects(lo, hi, ids, order, offsets, obj_lo, obj_hi, cell, origin, searched)
 
 
 def _boxes_meet(lo, hi, i, j):
@@ -387,7 +394,7 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
             i, j = i[keep], j[keep]
         fi, fj = (i, j) if whole else (ids[i], ids[j])
         fi, fj = np.minimum(fi, fj), np.maximum(fi, fj)
-        out = triangle_pairs_segments(mesh, fi, fj, edges_lock)
+        out = triangle_pairs_segments(mesh, fi, fj)
         unsafe = None
         if position is not None:
             mine = same & has_copy[fo[fi]]
@@ -407,21 +414,11 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
             unsafe_i.append(unsafe[1])
             unsafe_j.append(unsafe[2])
 
-    if within:
-        found = candidate_pairs(lo_pad, hi_pad, cell, origin)
-    else:   # between objects only: each pair of touching objects, no pair inside one formed
-        found = _between_objects(lo, hi, ids, order, offsets, obj_lo, obj_hi, cell, origin)
-    edges_lock = threading.Lock()
-    # the exact tests of one chunk run beside the search for the next (numpy releases the GIL),
-    # at most two chunks in flight: results are taken in order, memory stays bounded
-    with ThreadPoolExecutor(max_workers=WORKERS) as pool:
-        pending: deque = deque()
-        for i, j in found:
-            pending.append(pool.submit(narrow, i, j))
-            while len(pending) > WORKERS:
-                collect(pending.popleft().result())
-        while pending:
-            collect(pending.popleft().result())
+    if not within:
+        lo_pad = hi_pad = None
+    for i, j in _candidates(lo, hi, lo_pad, hi_pad, ids, local_obj, searched, order, offsets, obj_lo, obj_hi,
+                            cell, origin):   # one chunk at a time: memory stays bounded
+        collect(narrow(i, j))
     if position is not None:
         uo, ui, uj = (np.concatenate(x + [np.zeros(0, np.int64)]) for x in (unsafe_o, unsafe_i, unsafe_j))
         by = np.argsort(uo, kind="stable")

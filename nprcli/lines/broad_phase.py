@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-CELL_BITS = 14     # cell coordinates an axis (level 0 has under 2 ** CELL_BITS cells across)
+CELL_BITS = 16     # cell coordinates an axis (level 0 has under 2 ** CELL_BITS cells across)
 X_BITS = 63 - 3 * CELL_BITS - 1   # the quantized low x inside a cell, below the cell key
 _TOP = (1 << X_BITS) - 1
 PAIR_CHUNK = 1 << 20

@@ -69,6 +69,7 @@ def measure(mesh, size: int, caster=None, repeat: int = 3, gbuffer_repeat: int =
 
 
 MESH_SILHOUETTES = dict(types=("contour", "silhouette", "boundary", "crease"), silhouette=True)
+HIDDEN = dict(hidden_needed=True)   # hidden lines drawn: every segment's full QI
 
 
 def run(models, quick: bool = False) -> None:
@@ -81,17 +82,20 @@ def run(models, quick: bool = False) -> None:
           f"{'w/o G':>6s} {'wrong':>6s}")
     bunny = models / "stanford-bunny.obj"
     todo = [("stanford-bunny", bunny, s, {}) for s in ((512, 1024) if quick else (512, 1024, 2048))]
+    todo.append(("stanford-bunny hidden", bunny, 1024, HIDDEN))
     if quick:
         todo.append(("fertility", models / "fertility.obj", 1024, {}))
     else:
         paths = scenes.build(models)
         todo += [("fertility x4 (smooth)", paths["fertility4.obj"], 1024, {}),
+                 ("fertility x4 hidden", paths["fertility4.obj"], 1024, HIDDEN),
                  ("bunnies36 mesh sil.", paths["bunnies36.ply"], 512, MESH_SILHOUETTES)]
     caster = {}
     for label, path, size, feats in todo:
         mesh = mesh_of(path)
         big = len(mesh.faces) > 1_000_000 or size > 1024
-        r = measure(mesh, size, caster.get(path), repeat=1 if feats else 3, gbuffer_repeat=1 if big else 2, **feats)
+        r = measure(mesh, size, caster.get(path), repeat=1 if "types" in feats else 3,
+                    gbuffer_repeat=1 if big or feats else 2, **feats)
         caster[path] = r["caster"]
         z_total = r["t_gbuffer"] + r["t_lookup"]
         print(f"{label:24s} {r['faces']:8d} {size:5d} {r['segments']:9d} {r['segments'] / r['chains']:6.0f} | "
@@ -105,13 +109,15 @@ def run(models, quick: bool = False) -> None:
 
 EXPLAIN_VISIBILITY = """\
 (x rays = the method's time / one ray per segment: below 1 is cheaper. w/o G = the z-buffer when the G-buffer is
-made anyway (fills). One ray per segment costs in proportion to the segments, each ray crossing the BVH of the
-whole mesh. Appel casts a ray per chain and at every break the image crossings do not explain (cusps, T-junctions,
-near-equal depths), then the same bisection: it is cheaper in time only where chains are long and smooth, with
-few cusps (fertility x4: thousands of segments per chain); on scans, whose contours are full of cusps, it casts
-as many rays as segments or more and pays for the crossing bookkeeping on top, and on small scenes the bookkeeping
-alone costs more than the few rays it saves. The z-buffer pays for the image, not the segments: a ray per pixel
-for the G-buffer, then one lookup per segment (far cheaper than a ray). It is cheaper overall only where segments
-outnumber pixels (the bunnies' mesh silhouettes at 512 px) or when the G-buffer is made anyway, and it is the
-least accurate: visible/hidden only, wrong within a pixel or so of every outline, which on dense scan silhouettes
-is a large share of the length.)"""
+made anyway (fills). hidden = hidden lines drawn, so every segment needs its full QI. One ray per segment costs in
+proportion to the segments (and with hidden lines a ray is cast again past every surface hit). Appel casts a ray
+per chain and at every break the image crossings do not explain, then the same bisection near cusps. On these
+dense meshes such breaks are everywhere (every vertex where a contour's carrying faces turn front/back is a cusp
+candidate, and a run whose last ray disagrees gets a ray per segment), so it casts nearly as many rays as
+segments, and the crossing bookkeeping costs about what the rays it saves would: it is not cheaper on visible
+lines, comes level with hidden lines (its rays do not re-cast, their count stays while the per-segment rays
+double), and on scans, whose contours are full of cusps, it casts more rays than segments. The z-buffer pays
+for the image, not the segments: a ray per pixel for the G-buffer, then one lookup per segment, far cheaper than
+a ray. It is cheaper overall only where segments outnumber pixels (the bunnies' mesh silhouettes at 512 px) or
+the G-buffer is made anyway, and it is the least accurate: visible/hidden only, wrong within a pixel or so of
+every outline, a large share of the length on dense scan silhouettes.)"""

@@ -57,26 +57,41 @@ def _entries(lo: np.ndarray, hi: np.ndarray, ids: np.ndarray, pad: float, origin
     that each box ids of lo, hi (3, N), grown by pad, touches. Sort key: the cell's packed
     coordinates, then the box's quantized low x inside it (0 past its first cell); the high x
     is quantized the same way (the top value before its last cell)."""
-    a, span = [], []
+    packed = np.zeros(len(ids), np.int64)
+    span = []
     for c in range(3):
-        fa = (lo[c][ids] - pad - origin[c]) / cell
-        fb = (hi[c][ids] + pad - origin[c]) / cell
+        fa = lo[c][ids]
+        fa -= pad
+        fa -= origin[c]
+        fa /= cell
+        fb = hi[c][ids]
+        fb += pad
+        fb -= origin[c]
+        fb /= cell
         ac, bc = np.floor(fa), np.floor(fb)
         if c == 0:
-            qlo = np.minimum(np.floor((fa - ac) * (1 << X_BITS)), _TOP).astype(np.int64)
-            qhi = np.minimum(np.floor((fb - bc) * (1 << X_BITS)), _TOP).astype(np.int64)
-        a.append(ac.astype(np.int64))
-        span.append((bc - ac).astype(np.int64))
-    packed = (((a[0] << (2 * CELL_BITS)) | (a[1] << CELL_BITS) | a[2]) << X_BITS)
+            qlo = np.minimum(np.floor((fa - ac) * (1 << X_BITS)), _TOP).astype(np.int32)
+            qhi = np.minimum(np.floor((fb - bc) * (1 << X_BITS)), _TOP).astype(np.int32)
+        del fa, fb
+        packed |= ac.astype(np.int64) << ((2 - c) * CELL_BITS)
+        span.append((bc - ac).astype(np.int32))
+        del ac, bc
+    packed <<= X_BITS
     wide = np.flatnonzero((span[0] > 1) | (span[1] > 1) | (span[2] > 1))
-    if len(wide) == 0:   # the usual case: at most 2 cells an axis
-        return _small_entries(packed, qlo, qhi, span[0] | (span[1] << 1) | (span[2] << 2))
-    small = np.flatnonzero((span[0] <= 1) & (span[1] <= 1) & (span[2] <= 1))
-    parts = [_small_entries(packed[small], qlo[small], qhi[small],
-                            span[0][small] | (span[1][small] << 1) | (span[2][small] << 2)),
-             _wide_entries(packed[wide], qlo[wide], qhi[wide], [x[wide] for x in span])]
-    return (np.concatenate([parts[0][0], parts[1][0]]), np.concatenate([small[parts[0][1]], wide[parts[1][1]]]),
-            np.concatenate([parts[0][2], parts[1][2]]), np.concatenate([parts[0][3], parts[1][3]]))
+    code = (span[0] | (span[1] << 1) | (span[2] << 2)).astype(np.uint8)
+    code[wide] = 8                       # not expanded slot by slot
+    count = np.bincount(code, minlength=9)[:8] @ _FITS.sum(axis=1)
+    if len(wide):
+        wide_count = (span[0][wide] + 1).astype(np.int64) * (span[1][wide] + 1) * (span[2][wide] + 1)
+        count += int(wide_count.sum())
+    out = (np.empty(count, np.int64), np.empty(count, np.int32), np.empty(count, np.uint8),
+           np.empty(count, np.int32))
+    at = _small_entries(packed, qlo, qhi, code, out)
+    if len(wide):
+        for o, w in zip(out, _wide_entries(packed[wide], qlo[wide], qhi[wide], [x[wide] for x in span])):
+            o[at:] = w
+        out[1][at:] = wide[out[1][at:]]
+    return out
 
 
 def _wide_entries(packed, qlo, qhi, span):
@@ -86,27 +101,27 @@ def _wide_entries(packed, qlo, qhi, span):
     k = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
     sx, sy = span[0][owner] + 1, span[1][owner] + 1
     dx, dy, dz = k % sx, (k // sx) % sy, k // (sx * sy)
-    key = packed[owner] + (((dx << (2 * CELL_BITS)) | (dy << CELL_BITS) | dz) << X_BITS)
+    key = packed[owner] + (((dx.astype(np.int64) << (2 * CELL_BITS)) | (dy.astype(np.int64) << CELL_BITS) | dz)
+                           << X_BITS)
     key += np.where(dx == 0, qlo[owner], 0)
     mask = (dx == 0).astype(np.uint8) | ((dy == 0).astype(np.uint8) << 1) | ((dz == 0).astype(np.uint8) << 2)
     return key, owner, mask, np.where(dx == sx - 1, qhi[owner], _TOP)
 
 
-def _small_entries(packed, qlo, qhi, code):
-    """_entries for boxes spanning at most 2 cells an axis (``code`` (N,): bit c set where the
-    box spans two along axis c): boxes of one code are expanded together, slot by slot."""
-    code = code.astype(np.uint8)
+def _small_entries(packed, qlo, qhi, code, out) -> int:
+    """Fill ``out`` (key, owner, mask, high x) with the entries of the boxes spanning at most 2
+    cells an axis (``code`` (N,): bit c set where the box spans two along axis c; 8 for the
+    others): boxes of one code are expanded together, slot by slot. Returns the count."""
+    key, owner, mask, top = out
     by = np.argsort(code, kind="stable")   # a radix sort on bytes
     cut = np.searchsorted(code[by], np.arange(9))
-    n = int(np.bincount(code, minlength=8) @ _FITS.sum(axis=1))
-    key, owner = np.empty(n, np.int64), np.empty(n, np.int64)
-    mask, top = np.empty(n, np.uint8), np.empty(n, np.int64)
     at = 0
     for c in range(8):
         g = by[cut[c]:cut[c + 1]]
         if len(g) == 0:
             continue
-        p0, pq, qh = packed[g], packed[g] + qlo[g], qhi[g]
+        p0, qh = packed[g], qhi[g]
+        pq = p0 + qlo[g]
         for slot in np.flatnonzero(_FITS[c]):
             dx = _OFFSETS[slot, 0]
             end = at + len(g)
@@ -115,23 +130,31 @@ def _small_entries(packed, qlo, qhi, code):
             mask[at:end] = _OFFSET_MASK[slot]
             top[at:end] = qh if dx == (c & 1) else _TOP
             at = end
-    return key, owner, mask, top
+    return at
 
 
 def _sorted(key, owner, mask, qhi):
+    """The entries sorted by key; the keys (E + 1,) end with a sentinel above every key."""
     order = np.argsort(key)
-    return key[order], owner[order], mask[order], qhi[order]
+    out = np.empty(len(key) + 1, np.int64)
+    np.take(key, order, out=out[:-1])
+    out[-1] = np.iinfo(np.int64).max
+    del key                   # one array at a time: the unsorted one is freed before the next
+    owner = owner[order]
+    mask = mask[order]
+    return out, owner, mask, qhi[order]
 
 
 def _pairs(key, owner, mask, qhi, probe_key, probe_owner, probe_mask, probe_qhi, same: bool):
     """Pairs (probe box, box) of entries in one cell whose quantized x ranges meet, each in
     the cell owning it. ``same``: the probes are the entries themselves (each pair once).
+    key: sorted, with a sentinel at the end (see _sorted).
 
     Sorted by (cell, low x), an entry's partners are the run of entries from the first of
     its cell (the next entry when ``same``) up to the last whose key is within its limit
     (its cell, its high x): the runs are walked one step at a time for all probes at once,
     dropping the probes whose run has ended (no binary search, no index arithmetic)."""
-    sentinel = np.append(key, np.iinfo(np.int64).max)
+    sentinel = key   # (E + 1,): the last is above every key
     parts_i, parts_j, size = [], [], 0
     for s in range(0, len(probe_key), SWEEP_BLOCK):
         pk = probe_key[s:s + SWEEP_BLOCK]
@@ -224,17 +247,19 @@ def candidate_pairs(lo: np.ndarray, hi: np.ndarray, base: float, origin: np.ndar
             continue
         cell = base * 2.0 ** m
         key, owner, mask, qhi = _sorted(*_entries(lo, hi, here, pad, origin, cell))
-        owner = here[owner]
-        yield from _pairs(key, owner, mask, qhi, key, owner, mask, qhi, True)
+        owner = here.astype(np.int32)[owner]
+        yield from _pairs(key, owner, mask, qhi, key[:-1], owner, mask, qhi, True)
         finer = order[:bounds[m]]
         if len(finer) == 0:
+            del key, owner, mask, qhi   # before the next level's entries are made
             continue
         if 8 * len(here) < len(finer):   # few coarse boxes: only the finer ones near them
             a = [np.floor((lo[c][finer] - pad - origin[c]) / cell).astype(np.int64) for c in range(3)]
             packed = (a[0] << (2 * CELL_BITS)) | (a[1] << CELL_BITS) | a[2]
             finer = finer[_occupied_near(key, packed)]
         fk, fo, fm, fq = _entries(lo, hi, finer, pad, origin, cell)
-        yield from _pairs(key, owner, mask, qhi, fk, finer[fo], fm, fq, False)
+        yield from _pairs(key, owner, mask, qhi, fk, finer.astype(np.int32)[fo], fm, fq, False)
+        del key, owner, mask, qhi, fk, fo, fm, fq
 
 
 def cross_candidate_pairs(lo: np.ndarray, hi: np.ndarray, side: np.ndarray, base: float, origin: np.ndarray):
@@ -253,11 +278,11 @@ def cross_candidate_pairs(lo: np.ndarray, hi: np.ndarray, side: np.ndarray, base
             if len(here) == 0 or len(probes) == 0:
                 continue
             key, owner, mask, qhi = _sorted(*_entries(lo, hi, here, 0.0, origin, cell))
-            owner = here[owner]
+            owner = here.astype(np.int32)[owner]
             if 8 * len(here) < len(probes):   # few boxes: only the probes near them (and the big ones)
                 a = [np.floor((lo[c][probes] - origin[c]) / cell).astype(np.int64) for c in range(3)]
                 near = _occupied_near(key, (a[0] << (2 * CELL_BITS)) | (a[1] << CELL_BITS) | a[2])
                 probes = probes[near | (own[probes] > m)]
             pk, po, pm, pq = _entries(lo, hi, probes, 0.0, origin, cell)
-            for i, j in _pairs(key, owner, mask, qhi, pk, probes[po], pm, pq, False):
+            for i, j in _pairs(key, owner, mask, qhi, pk, probes.astype(np.int32)[po], pm, pq, False):
                 yield (i, j) if s else (j, i)   # side 0 first

@@ -142,10 +142,12 @@ def _object_vertex_offsets(mesh: Mesh, offsets: np.ndarray):
 
 def _face_boxes(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     """(3, F) lower and upper corners of every face's box, one row an axis."""
-    vt, ft = np.ascontiguousarray(mesh.vertices.T), np.ascontiguousarray(mesh.faces.T)
+    small = len(mesh.vertices) < 2 ** 31
+    ft = np.ascontiguousarray(mesh.faces.T, dtype=np.int32 if small else np.int64)
     lo, hi = np.empty((3, len(mesh.faces))), np.empty((3, len(mesh.faces)))
     for c in range(3):
-        x0, x1, x2 = vt[c][ft[0]], vt[c][ft[1]], vt[c][ft[2]]
+        x = np.ascontiguousarray(mesh.vertices[:, c])
+        x0, x1, x2 = x[ft[0]], x[ft[1]], x[ft[2]]
         np.minimum(np.minimum(x0, x1, out=lo[c]), x2, out=lo[c])
         np.maximum(np.maximum(x0, x1, out=hi[c]), x2, out=hi[c])
     return lo, hi
@@ -348,6 +350,7 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
     # one object's boxes a little larger: a copy's rounding cannot add a pair
     pad = 1e-6 * max(cell, 2.0 * float((mesh.bounds[1] - mesh.bounds[0]).max()) / (1 << 20))
     cell = max(cell, min_base(mesh.bounds[0], mesh.bounds[1]))
+    del ext
     origin = mesh.bounds[0] - cell  # cell coordinates from 1 on
     whole = len(ids) == len(fo)           # ids is every face: local index = face id
     if not whole:
@@ -371,9 +374,12 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
 
     within = bool(searched.any())
     if within:   # the boxes pairs inside one object are hashed and tested with
-        lo_pad, hi_pad = lo - pad, hi + pad
-        if n_obj == 1:
-            lo = hi = None
+        if n_obj == 1:   # no others: grown in place
+            lo -= pad
+            hi += pad
+            lo_pad, hi_pad, lo, hi = lo, hi, None, None
+        else:
+            lo_pad, hi_pad = lo - pad, hi + pad
 
     def narrow(i, j):
         """The exact test of one chunk of candidates: (p, keys, fa, fb) and its unsafe pairs."""
@@ -392,7 +398,7 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
             same = True
             keep = _boxes_meet(lo_pad, hi_pad, i, j)
             i, j = i[keep], j[keep]
-        fi, fj = (i, j) if whole else (ids[i], ids[j])
+        fi, fj = (i.astype(np.int64), j.astype(np.int64)) if whole else (ids[i], ids[j])
         fi, fj = np.minimum(fi, fj), np.maximum(fi, fj)
         out = triangle_pairs_segments(mesh, fi, fj)
         unsafe = None

@@ -93,15 +93,6 @@ def triangle_pairs_segments(mesh: Mesh, fa: np.ndarray, fb: np.ndarray):
     return p, keys, fa[good], fb[good]
 
 
-def _no_shared_vertex(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(K,) True where faces a (K, 3) and b (K, 3) have no vertex in common."""
-    share = np.zeros(len(a), bool)
-    for r in range(3):
-        for c in range(3):
-            share |= a[:, r] == b[:, c]
-    return ~share
-
-
 SEPARATION = 1e-6  # relative plane distance beyond which rounding cannot make two faces cross
 
 

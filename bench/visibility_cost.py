@@ -13,18 +13,10 @@ compare the same segments). Wall times, best of a few runs; nothing here fails o
 from __future__ import annotations
 
 import dataclasses
-import time
 
 import numpy as np
 
-
-def _best(fn, repeat: int):
-    best, out = float("inf"), None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+from nprcli.bench.scenes import _time as _best  # best of n runs: (seconds, last result)
 
 
 def measure(mesh, size: int, caster=None, repeat: int = 3, gbuffer_repeat: int = 2, **features) -> dict:

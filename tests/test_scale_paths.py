@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from nprcli.camera import Camera, orbit_camera
-from nprcli.mesh import mesh as mesh_mod
+from nprcli.mesh import clean as clean_mod, mesh as mesh_mod
 from nprcli.mesh.corners import CornerNormals
 from nprcli.mesh.load import RawObject, load_objects
 from nprcli.mesh.mesh import Mesh, unique_rows
@@ -58,10 +58,10 @@ def test_copies_clean_like_separate_objects(monkeypatch):
 def test_hashed_welding_falls_back_when_hashes_collide(monkeypatch):
     rng = np.random.default_rng(1)
     q = rng.integers(0, 5, size=(200, 3))              # many repeated rows
-    first, group = mesh_mod._same_rows(q)
+    first, group = clean_mod._same_rows(q)
     assert np.array_equal(q[first][group], q) and len(first) == len(np.unique(q, axis=0))
-    monkeypatch.setattr(mesh_mod, "_row_hash", lambda rows: np.zeros(len(rows), np.int64))  # all collide
-    first, group = mesh_mod._same_rows(q)
+    monkeypatch.setattr(clean_mod, "_row_hash", lambda rows: np.zeros(len(rows), np.int64))  # all collide
+    first, group = clean_mod._same_rows(q)
     assert np.array_equal(q[first][group], q) and len(first) == len(np.unique(q, axis=0))
     ref_first, _ = unique_rows(q)
     assert sorted(first.tolist()) == sorted(ref_first.tolist())

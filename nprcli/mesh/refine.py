@@ -21,6 +21,7 @@ import numpy as np
 from nprcli.camera import Camera
 from nprcli.mesh.corners import CornerNormals
 from nprcli.mesh.mesh import Mesh
+from nprcli.mesh.topology import splice
 
 
 @dataclass
@@ -124,10 +125,9 @@ def refine_near_contours(mesh: Mesh, corner_normals: np.ndarray, crease_edges: n
         if not mark.any() or len(cur.faces) + 3 * int(mark.sum()) > max_faces:
             break
         cut = _cut_edges(cur, mark)
-        touched = cut[cur.face_edges].any(axis=1)
-        n_kept = int((~touched).sum())
-        kept_near = near[~touched]
-        cur, cn, crease_keys, new_smooth = _split(cur, cn, cut, crease_keys)
+        cur, cn, crease_keys, new_smooth, keep = _split(cur, cn, cut, crease_keys)
+        n_kept = int(keep.sum())
+        kept_near = near[keep]
         # untouched faces keep their place and their normals: only the new ones are re-tested
         fresh = np.zeros(len(cur.faces) - n_kept, bool)
         if len(fresh):
@@ -137,8 +137,7 @@ def refine_near_contours(mesh: Mesh, corner_normals: np.ndarray, crease_edges: n
         smooth_new = np.concatenate([smooth_new, new_smooth])
         levels += 1
         split += int(mark.sum())
-        keys = _edge_keys(cur.edges, len(cur.vertices))
-        cur_creases = np.flatnonzero(np.isin(keys, crease_keys))
+        cur_creases = _edges_with_keys(cur, crease_keys)
     if levels:
         cn = _geometric_normals_at(cur, cn, smooth_new)
     return Refined(cur, cn, cur_creases, levels, split)  # levels == 0: the very same mesh
@@ -148,8 +147,9 @@ def _geometric_normals_at(mesh: Mesh, cn, vertex_mask: np.ndarray):
     """New vertices on smooth edges take their normals from the refined geometry (area-weighted
     over their faces), so the contour computed from the normals is the refined surface's own and
     rays toward it do not cross the sheet they lie on; other vertices keep their normals. Only
-    the faces around those vertices are looked at."""
-    from nprcli.mesh.mesh import face_cross
+    the faces around those vertices are looked at. ``cn`` is the last split's own: a
+    CornerNormals is updated in place (its table rows, or its labels)."""
+    from nprcli.mesh.topology import face_cross
     if not vertex_mask.any():
         return cn
     touch = np.flatnonzero(vertex_mask[mesh.faces].any(axis=1))
@@ -160,12 +160,17 @@ def _geometric_normals_at(mesh: Mesh, cn, vertex_mask: np.ndarray):
         acc[:, c] = sum(np.bincount(f[:, k], weights=cross[:, c], minlength=len(mesh.vertices)) for k in range(3))
     length = np.linalg.norm(acc, axis=1, keepdims=True)
     ok = (length[:, 0] > 0) & vertex_mask
+    if isinstance(cn, CornerNormals) and cn.per_vertex:  # the split's own table: rows replaced
+        verts = np.flatnonzero(ok)
+        cn.table[verts] = acc[verts] / length[verts]
+        return cn
     if isinstance(cn, CornerNormals):  # one new row per such vertex, its corners relabelled
         verts = np.flatnonzero(ok)
         row = np.full(len(mesh.vertices), -1, np.int64)
         row[verts] = len(cn.table) + np.arange(len(verts))
-        new_row = row[mesh.faces]
-        label = np.where(new_row >= 0, new_row, cn.label)
+        new_row = row[f]                  # only faces at such vertices change
+        label = cn.label                  # the split's own labels: relabelled in place
+        label[touch] = np.where(new_row >= 0, new_row, label[touch])
         table = np.vstack([cn.table, acc[verts] / length[verts]])
         return CornerNormals(table, label, np.concatenate([cn.vertex, verts]))
     out = np.array(cn, copy=True)
@@ -175,19 +180,24 @@ def _geometric_normals_at(mesh: Mesh, cn, vertex_mask: np.ndarray):
     return out
 
 
-def _joined_normals(cn, faces_out: list, normals_out: list):
-    """The split mesh's corner normals: (F, 3, 3) parts joined, or for CornerNormals the kept
-    faces' labels (first part) followed by one new row per corner of every new face."""
+def _joined_normals(cn, keep: np.ndarray, faces_out: list, normals_out: list):
+    """The split mesh's corner normals: the kept faces' (first, in order) and the new faces'
+    (F_k, 3, 3) parts joined, or for CornerNormals the kept faces' labels followed by one new
+    row per corner of every new face."""
+    nk = int(keep.sum())
+    n_new = sum(len(n) for n in normals_out)
     if not isinstance(cn, CornerNormals):
-        return np.concatenate(normals_out)
-    rows = [cn.table] + [n.reshape(-1, 3) for n in normals_out[1:]]
-    start = len(cn.table)
-    labels = [normals_out[0]]
-    for n in normals_out[1:]:
-        labels.append(start + np.arange(3 * len(n)).reshape(-1, 3))
-        start += 3 * len(n)
-    vertex = np.concatenate([cn.vertex] + [f.reshape(-1) for f in faces_out[1:]])
-    return CornerNormals(np.vstack(rows), np.concatenate(labels), vertex)
+        out = np.empty((nk + n_new, 3, 3), np.asarray(cn).dtype)
+        splice(np.asarray(cn), np.flatnonzero(~keep), out=out[:nk])
+        if n_new:
+            out[nk:] = np.concatenate(normals_out)
+        return out
+    table = np.vstack([cn.table] + [n.reshape(-1, 3) for n in normals_out])
+    label = np.empty((nk + n_new, 3), np.int32 if len(table) < 2 ** 31 else np.int64)
+    splice(cn.label, np.flatnonzero(~keep), out=label[:nk])
+    label[nk:] = (len(cn.table) + np.arange(3 * n_new)).reshape(-1, 3)
+    vertex = np.concatenate([cn.vertex] + [f.reshape(-1) for f in faces_out])
+    return CornerNormals(table, label, vertex)
 
 
 def _face_errors(mesh: Mesh, cn: np.ndarray, camera: Camera, faces: np.ndarray) -> np.ndarray:
@@ -224,6 +234,15 @@ def _edge_keys(edges: np.ndarray, nv: int) -> np.ndarray:
     return edges[:, 0].astype(np.int64) * (nv + 1) + edges[:, 1]
 
 
+def _edges_with_keys(mesh: Mesh, keys: np.ndarray) -> np.ndarray:
+    """Ascending ids of the mesh's edges with the given keys (edges are in key order)."""
+    all_keys = _edge_keys(mesh.edges, len(mesh.vertices))
+    if not len(all_keys) or not len(keys):
+        return np.zeros(0, np.int64)
+    pos = np.minimum(np.searchsorted(all_keys, keys), len(all_keys) - 1)
+    return np.unique(pos[all_keys[pos] == keys])
+
+
 def _smooth_edges(mesh: Mesh, cn: np.ndarray, edges=None) -> np.ndarray:
     from nprcli.lines.features import _smooth_edge_mask
     return _smooth_edge_mask(mesh, cn, edges)
@@ -239,7 +258,9 @@ def _edge_neighbours(mesh: Mesh, mask: np.ndarray) -> np.ndarray:
 
 def _split(mesh: Mesh, cn: np.ndarray, cut: np.ndarray, crease_keys: np.ndarray):
     """Red-green split along the ``cut`` edges (from _cut_edges): faces with three cut edges
-    1-to-4, faces with one 1-to-2, so the mesh stays conforming."""
+    1-to-4, faces with one 1-to-2, so the mesh stays conforming. Returns the new mesh (the
+    untouched faces first, in order, then the new ones), its corner normals, the crease keys
+    on it, which new vertices lie on smooth edges, and (F,) the faces kept."""
     f, fe = mesh.faces, mesh.face_edges
     nv = len(mesh.vertices)
     cut_ids = np.flatnonzero(cut)
@@ -258,12 +279,8 @@ def _split(mesh: Mesh, cn: np.ndarray, cut: np.ndarray, crease_keys: np.ndarray)
     vertices = np.vstack([mesh.vertices, new_pos])
     # per face, per edge k: midpoint normal from this face's own corner normals (canonical order)
     faces_out, normals_out, owner_out = [], [], []
-    grouped = isinstance(cn, CornerNormals)  # keep it so: kept faces keep their labels, no copies
-    n_cut = cut[fe].sum(axis=1)
+    n_cut = cut[fe].sum(axis=1, dtype=np.int8)
     keep = n_cut == 0
-    faces_out.append(f[keep])
-    owner_out.append(np.flatnonzero(keep))
-    normals_out.append(cn.label[keep] if grouped else cn[keep])
     for count in (1, 3):
         sel = np.flatnonzero(n_cut == count)
         if len(sel) == 0:
@@ -301,8 +318,21 @@ def _split(mesh: Mesh, cn: np.ndarray, cut: np.ndarray, crease_keys: np.ndarray)
             faces_out.append(np.stack(t[:3], axis=1))
             normals_out.append(np.stack(t[3:], axis=1))
             owner_out.append(sel)
-    faces = np.concatenate(faces_out)
-    new = mesh.derive(vertices, faces.astype(np.int64), np.concatenate(owner_out))  # owner_out: parent faces
+    nk = int(keep.sum())
+    faces = np.empty((nk + sum(len(t) for t in faces_out), 3), np.int64)
+    splice(f, np.flatnonzero(~keep), out=faces[:nk])
+    if faces_out:
+        faces[nk:] = np.concatenate(faces_out)
+    parent = np.concatenate([np.flatnonzero(keep)] + owner_out)   # the face each new face comes from
+    new = mesh.derive(vertices, faces, parent, keep=keep)
+    if isinstance(cn, CornerNormals) and cn.per_vertex:
+        # one normal per vertex stays so: a cut edge's midpoint normal is the same from every
+        # face on it (from the two vertex normals, lower id first), and the labels are the faces
+        _, mid_normals = pn_edge_midpoint(p0, p1, cn.table[e[:, 0]], cn.table[e[:, 1]])
+        new_cn = CornerNormals(np.vstack([cn.table, mid_normals]), new.faces, np.arange(len(vertices)),
+                               per_vertex=True)
+    else:
+        new_cn = _joined_normals(cn, keep, faces_out, normals_out)
     # split crease edges into their halves
     if len(crease_keys):
         old_keys = _edge_keys(mesh.edges[cut_ids], nv)
@@ -315,4 +345,4 @@ def _split(mesh: Mesh, cn: np.ndarray, cut: np.ndarray, crease_keys: np.ndarray)
         rest = crease_keys[~np.isin(crease_keys, old_keys)]
         rest_e = np.stack([rest // (nv + 1), rest % (nv + 1)], axis=1)
         crease_keys = np.concatenate([_edge_keys(rest_e, nv2), _edge_keys(halves, nv2)])
-    return new, _joined_normals(cn, faces_out, normals_out), crease_keys, smooth_cut
+    return new, new_cn, crease_keys, smooth_cut, keep

@@ -20,6 +20,7 @@ from nprcli.cli.options import (
 )
 from nprcli.cli.sheet import planes as _planes, sheet
 from nprcli.errors import NprError
+from nprcli.page_policy import prefer_small_pages
 
 INPUT_FORMATS = ("obj", "off", "ply", "stl", "glb", "gltf")   # nprcli.mesh.stdin.INPUT_FORMATS, without its imports
 
@@ -32,6 +33,7 @@ def main(verbose, quiet):
 
     A MODEL of - is read from standard input (with --input-format), an output -o - goes to
     standard output (with --format)."""
+    prefer_small_pages()
     ctx = click.get_current_context()
     ctx.with_resource(quiet_warnings(verbosity(ctx)))
 

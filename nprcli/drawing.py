@@ -8,7 +8,6 @@ the same line sets: a stroke appears in every line set that selects it.
 
 from __future__ import annotations
 
-import io
 import os
 from dataclasses import dataclass, field
 
@@ -76,9 +75,10 @@ class Drawing:
         return render_png(self)
 
     def to_png(self) -> bytes:
-        buf = io.BytesIO()
-        self.image().save(buf, format="PNG")
-        return buf.getvalue()
+        """The PNG file of ``image()`` (RGBA, 8 bits), deflated on several threads."""
+        from nprcli.output.png import render_pixels
+        from nprcli.output.png_encode import encode_png
+        return encode_png(render_pixels(self))
 
     def to_json(self) -> dict:
         """Every stroke with its per-point pixels, depth and faces, and for each line set that

@@ -109,14 +109,25 @@ def _over(pix, order, a, pm):
 def render_png(drawing) -> Image.Image:
     """RGBA image of a :class:`~nprcli.drawing.Drawing` (opaque when there is a background):
     the fills' raster composited over the background, then every layer of marks."""
-    return rasterize(drawing.layers, drawing.width, drawing.height, drawing.background, drawing.pen_px,
-                     drawing.fills.raster)
+    return Image.fromarray(render_pixels(drawing), "RGBA")
+
+
+def render_pixels(drawing) -> np.ndarray:
+    """(H, W, 4) uint8 straight-alpha RGBA pixels of ``render_png``'s image."""
+    return rasterize_pixels(drawing.layers, drawing.width, drawing.height, drawing.background, drawing.pen_px,
+                            drawing.fills.raster)
 
 
 def rasterize(layers: list[Layer], width: int, height: int, background: str | None,
               plotter_pen_px: float | None = None, underlay: np.ndarray | None = None) -> Image.Image:
-    """RGBA image of layers of marks. ``underlay``: (H, W, 4) float RGBA in 0..1, straight
-    alpha (fills), composited over the background below the lines."""
+    """RGBA image of layers of marks (see ``rasterize_pixels``)."""
+    return Image.fromarray(rasterize_pixels(layers, width, height, background, plotter_pen_px, underlay), "RGBA")
+
+
+def rasterize_pixels(layers: list[Layer], width: int, height: int, background: str | None,
+                     plotter_pen_px: float | None = None, underlay: np.ndarray | None = None) -> np.ndarray:
+    """(H, W, 4) uint8 straight-alpha RGBA pixels of layers of marks. ``underlay``: (H, W, 4)
+    float RGBA in 0..1, straight alpha (fills), composited over the background below the lines."""
     bg = np.array([*color_rgb(background), 1.0]) if background else np.zeros(4)
     out = np.empty((height, width, 4), np.uint8)
     if underlay is None:
@@ -180,4 +191,4 @@ def rasterize(layers: list[Layer], width: int, height: int, background: str | No
     rest = textured_in(done, width * height)
     if rest:
         composite(*merged(rest))
-    return Image.fromarray(out, "RGBA")
+    return out

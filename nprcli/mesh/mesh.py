@@ -435,33 +435,70 @@ class Mesh:
         return CornerNormals(table, label, vertex, per_vertex=label is self.faces)
 
     def _corner_groups(self, smooth_edges: np.ndarray) -> np.ndarray:
-        """Label corners so that corners of one vertex joined across smooth edges share a label."""
-        h = self.edge_halfedges[smooth_edges]
+        """(3F,) labels of the corners: corners of one vertex joined across smooth edges share a
+        label, numbered in the order of each group's first corner.
+
+        Most vertices have only smooth, consistently oriented edges around them. There the
+        corners form closed fans, and "the next corner around the vertex" (across the corner's
+        outgoing edge) is a permutation whose cycles are the groups: each cycle's smallest corner
+        comes from pointer doubling in log2(valence) rounds, a bow-tie vertex's two fans apart.
+        The few corners of vertices on a crease, a boundary, a non-manifold or flipped edge go
+        through a union-find over their joins alone (``_joined_groups``).
+        """
+        nf = len(self.faces)
+        n = 3 * nf
+        dtype = half_dtype(nf)
         flat = self.faces.reshape(-1)
-        h0, h1 = h[:, 0], h[:, 1]
-        nxt0, nxt1 = h0 - h0 % 3 + (h0 % 3 + 1) % 3, h1 - h1 % 3 + (h1 % 3 + 1) % 3
+        corner = np.arange(n, dtype=dtype)
+        after = corner + np.tile(np.array([1, 1, -2], dtype), nf)  # the next half-edge in its face
+        h = self.edge_halfedges[smooth_edges]
+        h0, h1 = h[:, 0].astype(dtype), h[:, 1].astype(dtype)
+        del h
         same_dir = flat[h0] == flat[h1]
-        a = np.concatenate([h0, nxt0])
+        flipped = np.flatnonzero(same_dir)
+        # consistently oriented smooth edges: twin halves; every other half-edge marks both its ends
+        twin = np.full(n, -1, dtype)
+        if len(flipped):
+            keep = ~same_dir
+            twin[h0[keep]], twin[h1[keep]] = h1[keep], h0[keep]
+            del keep
+        else:
+            twin[h0], twin[h1] = h1, h0
+        bad = np.flatnonzero(twin < 0)
+        special = np.zeros(len(self.vertices), bool)
+        special[flat[bad]] = True
+        special[flat[after[bad]]] = True
+        del bad
+        members = np.flatnonzero(special[flat]).astype(dtype)
+        # closed fans: succ(c) = the corner at the same vertex in the face across c's outgoing edge
+        np.maximum(twin, 0, out=twin)
+        succ = after[twin]
+        del twin
+        succ[members] = members
+        root = corner.copy()
+        valence = int(np.bincount(flat).max()) if n else 0
+        reach = 1
+        while reach < valence:  # root[c] = min over 2^r successors, r = rounds so far
+            np.minimum(root, root[succ], out=root)
+            succ = succ[succ]
+            reach *= 2
+        del succ
+        # the rest: union-find over the joins at special vertices
+        ends = self.edges[smooth_edges]
+        near = np.flatnonzero(special[ends[:, 0]] | special[ends[:, 1]])  # edges with a join to make
+        del ends
+        h0, h1, same_dir = h0[near], h1[near], same_dir[near]
+        nxt0, nxt1 = after[h0], after[h1]
+        a = np.concatenate([h0, nxt0])  # the joins at both ends of each edge
         b = np.concatenate([np.where(same_dir, h1, nxt1), np.where(same_dir, nxt1, h1)])
-        del h, h0, h1, nxt0, nxt1, same_dir
-        label = np.arange(3 * len(self.faces), dtype=half_dtype(len(self.faces)))
-        while True:  # hook-and-jump union find; converges in O(log valence) rounds
-            la, lb = label[a], label[b]
-            m = np.minimum(la, lb)
-            new = label.copy()
-            np.minimum.at(new, la, m)
-            np.minimum.at(new, lb, m)
-            del la, lb, m
-            new = new[new]
-            new = new[new]
-            if np.array_equal(new, label):
-                break
-            label = new
-        label = label[label]
-        # every label is now a root (label[r] == r): number the roots in ascending order
-        rank = np.cumsum(label == np.arange(len(label), dtype=label.dtype), dtype=label.dtype)
+        del h0, h1, nxt0, nxt1, same_dir, after
+        at = special[flat[a]]
+        a, b = a[at], b[at]
+        root[members] = _joined_groups(members, a, b)
+        # every root is a group's smallest corner: number the roots in ascending order
+        rank = np.cumsum(root == corner, dtype=dtype)
         rank -= 1
-        return rank[label]
+        return rank[root]
 
     # --- summaries -----------------------------------------------------------------------
     def component_count(self) -> int:
@@ -474,3 +511,30 @@ class Mesh:
         graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
         _, labels = connected_components(graph, directed=False)
         return int(len(np.unique(labels[np.unique(self.faces)])))
+
+
+def _next_half(h: np.ndarray) -> np.ndarray:
+    """The half-edge after ``h`` in its face (3f+k -> 3f+(k+1)%3)."""
+    k = h % 3
+    return h - k + np.where(k == 2, 0, k + 1).astype(h.dtype)
+
+
+def _joined_groups(members: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(M,) the smallest member joined to each of ``members`` (sorted corner ids) through the
+    pairs (a[i], b[i]) of members: hook-and-jump union-find, O(log) rounds over M entries."""
+    if len(members) == 0:
+        return members
+    ia, ib = np.searchsorted(members, a), np.searchsorted(members, b)
+    label = np.arange(len(members), dtype=members.dtype)
+    while True:
+        la, lb = label[ia], label[ib]
+        m = np.minimum(la, lb)
+        new = label.copy()
+        np.minimum.at(new, la, m)
+        np.minimum.at(new, lb, m)
+        new = new[new]
+        new = new[new]
+        if np.array_equal(new, label):
+            break
+        label = new
+    return members[label[label]]

@@ -1,17 +1,29 @@
-"""The command line turns numpy's huge-page advice off, unless the user set it."""
+"""The command line turns transparent huge pages off (numpy's advice and the process's THP),
+unless the user chose otherwise."""
 
 import os
 import subprocess
 import sys
 
+import pytest
 from numpy._core import multiarray
 
-from nprcli.page_policy import ENV, prefer_small_pages
+from nprcli import page_policy
+from nprcli.page_policy import ENV, KEEP_ENV, prefer_small_pages
+
+LINUX = sys.platform.startswith("linux")
 
 
-def test_off_when_unset(monkeypatch):
+@pytest.fixture(autouse=True)
+def _keep_this_process(monkeypatch):
+    """In-process calls leave pytest's own THP switch alone (children would inherit it)."""
+    monkeypatch.setattr(page_policy, "_disable_thp", lambda: False)
+
+
+def test_numpy_advice_off_when_unset(monkeypatch):
     before = multiarray._get_madvise_hugepage()
     monkeypatch.delenv(ENV, raising=False)
+    monkeypatch.delenv(KEEP_ENV, raising=False)
     try:
         prefer_small_pages()
         assert os.environ[ENV] == "0"
@@ -23,6 +35,7 @@ def test_off_when_unset(monkeypatch):
 def test_user_choice_kept(monkeypatch):
     before = multiarray._get_madvise_hugepage()
     monkeypatch.setenv(ENV, "1")
+    monkeypatch.delenv(KEEP_ENV, raising=False)
     multiarray._set_madvise_hugepage(True)
     try:
         prefer_small_pages()
@@ -32,14 +45,30 @@ def test_user_choice_kept(monkeypatch):
         multiarray._set_madvise_hugepage(before)
 
 
+PROBE = ("import os, subprocess, sys\nfrom nprcli.cli import main\n"
+         "try:\n    main(['info', 'missing.obj'], standalone_mode=False)\nexcept BaseException:\n    pass\n"
+         "from numpy._core import multiarray\nfrom nprcli.page_policy import thp_disabled\n"
+         "child = subprocess.run([sys.executable, '-c', 'from nprcli.page_policy import thp_disabled; "
+         "print(thp_disabled())'], capture_output=True, text=True).stdout.strip()\n"
+         "print(os.environ.get('NUMPY_MADVISE_HUGEPAGE'), multiarray._get_madvise_hugepage(), thp_disabled(), child)\n")
+
+
+def _probe(tmp_path, **extra):
+    env = {k: v for k, v in os.environ.items() if k not in (ENV, KEEP_ENV)}
+    env.update(extra)
+    out = subprocess.run([sys.executable, "-c", PROBE], env=env, cwd=tmp_path, capture_output=True, text=True)
+    return out.stdout.split()[-4:], out.stdout + out.stderr
+
+
+@pytest.mark.skipif(not LINUX, reason="prctl(PR_SET_THP_DISABLE) is Linux's")
 def test_cli_process_and_its_children(tmp_path):
-    """The group callback runs before any subcommand, and numpy imported after it reads the
-    variable: checked in a real process through the click entry point."""
-    env = {k: v for k, v in os.environ.items() if k != ENV}
-    # --version exits before the callback; 'info' on a missing file runs it and fails cleanly
-    code = ("import os\nfrom nprcli.cli import main\n"
-            "try:\n    main(['info', 'missing.obj'], standalone_mode=False)\nexcept BaseException:\n    pass\n"
-            "import numpy\nfrom numpy._core import multiarray\n"
-            "print(os.environ.get('NUMPY_MADVISE_HUGEPAGE'), multiarray._get_madvise_hugepage())\n")
-    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=tmp_path, capture_output=True, text=True)
-    assert out.stdout.split()[-2:] == ["0", "False"], out.stdout + out.stderr
+    """The group callback runs before any subcommand; numpy imported after it reads the
+    variable, and a child process inherits the THP switch: checked through the click entry."""
+    got, text = _probe(tmp_path)
+    assert got == ["0", "False", "True", "True"], text
+
+
+@pytest.mark.skipif(not LINUX, reason="prctl(PR_SET_THP_DISABLE) is Linux's")
+def test_npr_huge_pages_keeps_the_system_default(tmp_path):
+    got, text = _probe(tmp_path, NPR_HUGE_PAGES="1")
+    assert got[0] == "None" and got[2] == "False", text

@@ -293,6 +293,31 @@ def _candidates(lo, hi, lo_pad, hi_pad, ids, local_obj, searched, order, offsets
         yield from _between_objects(lo, hi, ids, order, offsets, obj_lo, obj_hi, cell, origin, searched)
 
 
+def _overlapped(work, chunks, ahead: int = 2):
+    """``work(*chunk)`` of every chunk, in order, on a second thread while the next chunks are
+    found: numpy lets go of the GIL in its array loops, so the broad phase (this thread) and
+    the exact tests (the other) share two cores. At most ``ahead`` chunks wait, so memory
+    stays bounded; results come back in the chunks' order, so the output does not change."""
+    from collections import deque
+    from concurrent.futures import ThreadPoolExecutor
+
+    first = next(chunks, None)
+    if first is None:
+        return
+    second = next(chunks, None)
+    if second is None:   # one chunk (small meshes): no thread
+        yield work(*first)
+        return
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        waiting = deque([pool.submit(work, *first), pool.submit(work, *second)])
+        for chunk in chunks:
+            if len(waiting) >= ahead:
+                yield waiting.popleft().result()
+            waiting.append(pool.submit(work, *chunk))
+        while waiting:
+            yield waiting.popleft().result()
+
+
 def _boxes_meet(lo, hi, i, j):
     """(K,) True where boxes i and j overlap. lo, hi: (3, N) coordinates, one row an axis."""
     ok = lo[0][i] <= hi[0][j]
@@ -413,9 +438,10 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
 
     if not within:
         lo_pad = hi_pad = None
-    for i, j in _candidates(lo, hi, lo_pad, hi_pad, ids, local_obj, searched, order, offsets, obj_lo, obj_hi,
-                            cell, origin):   # one chunk at a time: memory stays bounded
-        collect(narrow(i, j))
+    chunks = _candidates(lo, hi, lo_pad, hi_pad, ids, local_obj, searched, order, offsets, obj_lo, obj_hi,
+                         cell, origin)   # one chunk at a time: memory stays bounded
+    for result in _overlapped(narrow, chunks):
+        collect(result)
     if position is not None:
         uo, ui, uj = (np.concatenate(x + [np.zeros(0, np.int64)]) for x in (unsafe_o, unsafe_i, unsafe_j))
         by = np.argsort(uo, kind="stable")

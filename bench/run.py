@@ -49,6 +49,25 @@ def end_to_end() -> None:
     print()
 
 
+def curvature() -> None:
+    """Curvature tensors of the nefertiti scan (what the pencil style's suggestive contours
+    need), in process, best of 3; was a timed unit test."""
+    from nprcli.mesh.curvature import vertex_curvatures
+    from nprcli.mesh.load import load_objects
+    from nprcli.mesh.mesh import Mesh
+
+    print("## Curvature: vertex_curvatures on nefertiti.obj (in process, best of 3)")
+    mesh = Mesh.from_objects(load_objects(MODELS / "nefertiti.obj"))
+    cn = mesh.corner_normals()
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        vertex_curvatures(mesh, cn)
+        times.append(time.perf_counter() - t0)
+    print(f"{len(mesh.faces)} faces: {min(times):.3f} s (was ~0.2-0.3 s unloaded)")
+    print()
+
+
 def sweep_vs_brute() -> None:
     from nprcli.camera import orbit_camera
     from nprcli.mesh.load import load_objects
@@ -402,7 +421,7 @@ def visibility() -> None:
 
 SECTIONS = {"e2e": end_to_end, "sweep": sweep_vs_brute, "rays": ray_throughput, "scale": scale,
             "lines": line_types, "textured": textured, "fills": fills, "png": png_large, "general": general,
-            "turntable": turntable, "visibility": visibility, "accuracy": accuracy}
+            "turntable": turntable, "visibility": visibility, "curvature": curvature, "accuracy": accuracy}
 
 
 def main() -> None:

@@ -113,9 +113,9 @@ def test_ridge_of_a_crest():
     assert len(valley) > 0 and np.all(np.abs(valley.p[..., 0]) > 0.2)
 
 
-def test_nefertiti_speed():
-    import time
-
+def test_nefertiti_curvature_is_finite():
+    """A 2M-face scan's tensors are finite everywhere (its time is measured in make bench's
+    ``curvature`` section, never here)."""
     from tests.support import MODELS
 
     path = MODELS / "nefertiti.obj"
@@ -124,8 +124,5 @@ def test_nefertiti_speed():
     from nprcli.mesh.load import load_objects
     from nprcli.mesh.mesh import Mesh
     mesh = Mesh.from_objects(load_objects(path))
-    cn = mesh.corner_normals()
-    t = time.perf_counter()
-    c = vertex_curvatures(mesh, cn)
-    assert time.perf_counter() - t < 2.0                # ~0.2-0.3 s unloaded
+    c = vertex_curvatures(mesh, mesh.corner_normals())
     assert np.isfinite(c.k1).all() and np.isfinite(c.dcurv).all()

@@ -39,6 +39,7 @@ CREASE_MIN_EDGES = 4       # ... and so are chains of fewer edges, unless every 
 CREASE_SHARP = 60.0        # a cube's lone 90-degree edge is a crease, a scan's 35-degree kink is not,
 CREASE_FLAT = 0.5          # nor are those between faces flat to within this many degrees (a prism's sides)
 NORMAL_SPLIT = 75.0        # normals are never averaged across an edge this sharp, drawn crease or not
+BACKGROUND_BVH_FACES = 200_000  # from here the BVH is built on a second thread while the segments are found
 
 
 @dataclass
@@ -107,6 +108,7 @@ class Pipeline:
     caster: object = None  # a RayCaster to reuse (frame sequences); built on demand otherwise
     supersample: int = 1   # G-buffer sub-samples per pixel side
     tracker: object = None  # a SilhouetteTracker carried across frames (random search)
+    last_view: bool = False  # no later view or frame uses ``mesh``: its caches go once refined
 
     def wants(self, kind: str) -> bool:
         """Extract this type: drawn, or needed to split other curves where they pass behind it."""
@@ -155,6 +157,8 @@ class Pipeline:
         self.stats.count("refine_levels", r.levels)
         self.stats.count("refine_faces_split", r.faces_split)
         self.stats.count("faces_refined", len(r.mesh.faces))
+        if r.mesh is not self.mesh:   # the unrefined mesh's per-corner view dots served refinement only
+            self.mesh.view_memo.corner_view_dot = None
         return r
 
     @property
@@ -171,6 +175,9 @@ class Pipeline:
             r = self.refined
             drawn = r.crease_edges[descends_from(r.mesh.edges[r.crease_edges], len(self.mesh.vertices),
                                                  self.mesh.edges[self.crease_edges])]
+            if self.last_view and r.mesh is not self.mesh:   # the refined copy is all later stages use
+                self.__dict__.pop("corner_normals", None)
+                self.stats.count("mesh_cache_bytes_released", self.mesh.release_caches())
             return Surface(r.mesh, r.corner_normals, r.crease_edges, r.mesh is not self.mesh, drawn)
         return Surface(self.mesh, self.corner_normals, self.normal_splits, False, self.crease_edges)
 
@@ -394,11 +401,33 @@ class Pipeline:
 
     @stage
     def ray_caster(self):
+        """The BVH of the working surface (reused across frames); when ``visibility`` started
+        its build on a second thread, this stage's time is only the wait for it."""
+        building = self.__dict__.pop("_caster_build", None)
+        if building is not None:
+            self.caster = building.result()
         if self.caster is None or self.caster.mesh is not self.surface:
             from nprcli.visibility.raycast import RayCaster
             self.caster = RayCaster(self.surface)
         self.caster.corner_normals = self.surface_normals
         return self.caster
+
+    def _start_caster_build(self) -> None:
+        """Build the BVH on a second thread while this one finds the segments to test: Embree's
+        build lets go of the GIL, and neither needs the other. Big surfaces only (a thread's
+        start costs more than a small BVH)."""
+        if "ray_caster" in self.__dict__ or "_caster_build" in self.__dict__:
+            return
+        surface = self.surface
+        if (self.caster is not None and self.caster.mesh is surface) or len(surface.faces) < BACKGROUND_BVH_FACES:
+            return
+        from concurrent.futures import ThreadPoolExecutor
+
+        from nprcli.visibility.raycast import RayCaster
+        _ = surface.bounds, surface.diagonal, surface.face_areas   # made here, not raced for
+        pool = ThreadPoolExecutor(max_workers=1)
+        self.__dict__["_caster_build"] = pool.submit(RayCaster, surface)
+        pool.shutdown(wait=False)
 
     @stage
     def gbuffer(self):
@@ -418,6 +447,8 @@ class Pipeline:
         are not at exact events (near cusps), which moves segment boundaries."""
         if self.features.visibility in ("zbuffer", "appel"):
             return self._fast_visibility()
+        self._start_caster_build()
+        _ = self.elementary   # the segments (contours, chains, the 2D split) meanwhile
         caster = self.ray_caster
         before = caster.rays_cast
         cap = None if self.features.hidden_needed else 1  # visible or not is all that is drawn

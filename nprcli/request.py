@@ -280,6 +280,7 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
     check_outputs(req)
     style = effective_style(req)
     check_line_types(style)
+    given = mesh
     mesh = sectioned(load_model(req.model, stats, mesh, req.input_format), style.sections, stats)
     layout = page_layout(style.page, req.size, req.camera.margin)
     width, height, margin = layout.width, layout.height, layout.margin
@@ -288,11 +289,12 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
     except ValueError as exc:
         raise NprError(f"{display_name(req.model)}: bad camera ({exc})") from None
     sequence = len(cameras) > 1 or is_sequence(req)
+    owned = given is None   # loaded here: nothing after this run's last view uses it
     caster = tracker = None
     json_out = any(fmt == "json" for _, fmt in req.outputs)   # JSON lists every stroke, hidden too
     for k, camera in enumerate(cameras):
         drawing, pipe = draw_view(req, style, mesh, camera, stats, int(width), int(height), caster, tracker,
-                                  all_strokes=json_out)
+                                  all_strokes=json_out, last_view=owned and k == len(cameras) - 1)
         for path, fmt in req.outputs:
             with stats.stage(f"write_{fmt}"):
                 outputs.add(frame_path(path, k) if sequence else path, drawing.encode(fmt))
@@ -331,10 +333,12 @@ def check_line_types(style: Style) -> None:
 
 
 def draw_view(req: RenderRequest, style: Style, mesh: Mesh, camera: Camera, stats: Stats, width: int,
-              height: int, caster=None, tracker=None, all_strokes: bool = False) -> tuple[Drawing, Pipeline]:
+              height: int, caster=None, tracker=None, all_strokes: bool = False,
+              last_view: bool = False) -> tuple[Drawing, Pipeline]:
     """One view of a loaded mesh: pipeline, styling, fills, composed into a Drawing.
     ``all_strokes``: trace hidden strokes' QI in full even when no line set draws them (a
-    JSON output lists every stroke)."""
+    JSON output lists every stroke). ``last_view``: no later view uses ``mesh``, so its
+    caches may go once the view's refined copy exists (Mesh.release_caches)."""
     check_line_types(style)
     check_view_memory(req, style, width, height)
     types = tuple(sorted({t for ls in style.line_sets for t in ls.select.types}, key=LINE_TYPES.index))
@@ -343,7 +347,7 @@ def draw_view(req: RenderRequest, style: Style, mesh: Mesh, camera: Camera, stat
     tol = req.tolerance if req.tolerance is not None else style.features.tolerance
     feats = Features(types, style.features.crease_angle, style.features.silhouette, hidden, tol or None,
                      **req.methods)
-    pipe = Pipeline(mesh, camera, feats, stats, caster, tracker=tracker)
+    pipe = Pipeline(mesh, camera, feats, stats, caster, tracker=tracker, last_view=last_view)
     strokes = pipe.strokes
     with stats.stage("joins"):   # pieces of one line drawn alike become one stroke
         joined = join_strokes(strokes, lambda s: tuple(i for i, ls in enumerate(style.line_sets) if selects(ls, s)))

@@ -393,6 +393,27 @@ class Mesh:
         f0, f1 = ef[:, 0], ef[:, 1]
         return np.maximum(calm(f0), np.where(f1 >= 0, calm(np.maximum(f1, 0)), 0.0))
 
+    # the arrays release_caches drops: all remade on demand from vertices and faces
+    RELEASABLE = ("_edge_table", "edge_faces", "boundary_edges", "nonmanifold_edges", "edge_cos_dihedral",
+                  "_winding_flipped", "_face_cross", "face_normals", "face_centers")
+
+    def release_caches(self) -> int:
+        """Drop the cached topology, per-face arrays, kept corner normals and view tests
+        (``RELEASABLE``, ``derived.corner_normals``, ``view_memo``): for a mesh whose last
+        view has its refined copy. Anything asked for again is remade, never wrong. Returns
+        the bytes let go."""
+        freed = 0
+        for name in self.RELEASABLE:
+            value = self.__dict__.pop(name, None)
+            freed += sum(a.nbytes for a in (value if isinstance(value, tuple) else (value,))
+                         if isinstance(a, np.ndarray))
+        for cn in self.derived.corner_normals.values():
+            freed += sum(a.nbytes for a in (cn.table, cn.label, cn.vertex)
+                         if isinstance(a, np.ndarray) and a is not self.faces)
+        self.derived.corner_normals.clear()
+        self.view_memo.corner_view_dot = self.view_memo.face_front = None
+        return freed
+
     # --- normals -------------------------------------------------------------------------
     def corner_normals(self, split_edges: np.ndarray | None = None) -> CornerNormals:
         """Unit normal at each face corner (indexes like an (F, 3, 3) array).

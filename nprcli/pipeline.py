@@ -447,8 +447,9 @@ class Pipeline:
         are not at exact events (near cusps), which moves segment boundaries."""
         if self.features.visibility in ("zbuffer", "appel"):
             return self._fast_visibility()
+        _ = self.segments   # first: the intersection search's arrays and a BVH build never overlap
         self._start_caster_build()
-        _ = self.elementary   # the segments (contours, chains, the 2D split) meanwhile
+        _ = self.elementary   # chains, projection and the 2D split meanwhile
         caster = self.ray_caster
         before = caster.rays_cast
         cap = None if self.features.hidden_needed else 1  # visible or not is all that is drawn

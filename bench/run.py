@@ -127,6 +127,8 @@ def ray_throughput() -> None:
 
 SCALE_SCRIPT = r"""
 import json, resource, sys, time
+from nprcli.page_policy import prefer_small_pages
+prefer_small_pages()   # as the command line does
 import numpy as np
 t0 = time.perf_counter()
 from nprcli.mesh.mesh import Mesh
@@ -380,9 +382,12 @@ def png_large() -> None:
                 t0 = time.perf_counter()
                 img = drawing.image()
                 ras.append(time.perf_counter() - t0)
+            from nprcli.output.png import render_pixels
+            from nprcli.output.png_encode import encode_png
+            pixels = render_pixels(drawing)
             t0 = time.perf_counter()
-            png = drawing.to_png()
-            enc = time.perf_counter() - t0 - min(ras)
+            png = encode_png(pixels)
+            enc = time.perf_counter() - t0
             whole = [measured([NPR, "render", str(model), "-o", f"{tmp}/b.png", "--size", "4096x4096",
                                "--style", style]) for _ in range(1 if quick() else 3)]
             agree = ""
@@ -427,6 +432,8 @@ SECTIONS = {"e2e": end_to_end, "sweep": sweep_vs_brute, "rays": ray_throughput, 
 def main() -> None:
     """`python -m bench.run [--quick] [SECTION ...]`: the sections asked for (all by default), in
     this order; --quick (or NPR_BENCH_QUICK=1) runs the general scenes once each, two of them."""
+    from nprcli.page_policy import prefer_small_pages
+    prefer_small_pages()   # in-process timings under the command line's page policy (and its children)
     asked = [a for a in sys.argv[1:] if not a.startswith("--")]
     for name in SECTIONS:
         if not asked or name in asked:

@@ -3,6 +3,7 @@ tests/support.py, imported as ``from tests.support import ...``."""
 
 from __future__ import annotations
 
+import shutil
 import sys
 from pathlib import Path
 
@@ -12,7 +13,7 @@ _CHECKOUT = str(Path(__file__).resolve().parents[1])
 if _CHECKOUT not in sys.path:  # ``tests.support`` under plain ``pytest`` too (``python -m`` adds the cwd)
     sys.path.insert(0, _CHECKOUT)
 
-from tests.support import DATA, icosphere, trimesh_parts, write_obj  # noqa: E402
+from tests.support import DATA, MODELS, icosphere, trimesh_parts, write_obj  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -33,3 +34,13 @@ def suzanne_obj() -> Path:
     p = DATA / "suzanne.obj"
     assert p.exists(), f"missing test data {p}"
     return p
+
+
+@pytest.fixture
+def good(tmp_path) -> Path:
+    """A folder of two good models (suzanne.obj, spot.obj): the batch tests' input."""
+    d = tmp_path / "good"
+    d.mkdir()
+    shutil.copy(MODELS / "suzanne.obj", d / "suzanne.obj")
+    shutil.copy(MODELS / "spot.obj", d / "spot.obj")
+    return d

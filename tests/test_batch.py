@@ -50,15 +50,6 @@ def models(tmp_path) -> Path:
     return d
 
 
-@pytest.fixture
-def good(tmp_path) -> Path:
-    d = tmp_path / "good"
-    d.mkdir()
-    shutil.copy(MODELS / "suzanne.obj", d / "suzanne.obj")
-    shutil.copy(MODELS / "spot.obj", d / "spot.obj")
-    return d
-
-
 def manifest_of(path: Path) -> list[dict]:
     lines = path.read_text().splitlines()
     return [json.loads(ln) for ln in lines]

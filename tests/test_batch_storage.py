@@ -31,15 +31,6 @@ def batch(*args):
 
 
 @pytest.fixture
-def good(tmp_path) -> Path:
-    d = tmp_path / "good"
-    d.mkdir()
-    shutil.copy(MODELS / "suzanne.obj", d / "suzanne.obj")
-    shutil.copy(MODELS / "spot.obj", d / "spot.obj")
-    return d
-
-
-@pytest.fixture
 def bucket() -> str:
     """A fresh memory:// folder, removed afterwards."""
     root = f"memory://npr-test-{uuid.uuid4().hex[:8]}"

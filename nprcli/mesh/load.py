@@ -170,6 +170,8 @@ def _triangle_labels(polygon_labels: dict, counts: np.ndarray, a: int, b: int) -
 
 def _fan_flat(idx: np.ndarray, counts: np.ndarray) -> np.ndarray:
     """Fan-triangulate polygons given as a flat index array and vertices per polygon."""
+    if len(counts) and (counts == 3).all():   # triangles only (most files): the indices as they are
+        return idx.reshape(-1, 3).astype(np.int64)
     ok = counts >= 3
     start = np.concatenate([[0], np.cumsum(counts)[:-1]])[ok]
     counts = counts[ok]

@@ -68,6 +68,8 @@ def test_stable_order_is_argsort():
 def test_splice_is_delete_then_insert(monkeypatch, blocks):
     """Block copies (few changes) and masks (many) give the rows np.delete and np.insert give."""
     monkeypatch.setattr(topology, "BLOCKS", blocks)
+    if blocks == 0:   # masks always, whatever the size
+        monkeypatch.setattr(topology, "BLOCK_BYTES", 1 << 62)
     rng = np.random.default_rng(5)
     for _ in range(500):
         src = rng.integers(0, 99, (int(rng.integers(0, 40)), 2))

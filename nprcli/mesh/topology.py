@@ -319,7 +319,9 @@ def _rows_below(sorted_rows: np.ndarray, queries: np.ndarray) -> np.ndarray:
         hi = np.where(open_ & ~below, mid, hi)
 
 
-BLOCKS = 2048  # splice by block copies when there are at most this many pieces, else by masks
+BLOCKS = 2048  # splice by block copies when there are at most this many pieces, else by masks ...
+BLOCK_BYTES = 1200  # ... or at most one piece per this many bytes of the array (a block costs about
+                    # 1.2 us of Python, a mask pass about 1 ns a byte: 5k-20k pieces of a 2.2M-edge table)
 
 
 def splice(src: np.ndarray, drop: np.ndarray, at: np.ndarray | None = None, rows: np.ndarray | None = None,
@@ -331,7 +333,7 @@ def splice(src: np.ndarray, drop: np.ndarray, at: np.ndarray | None = None, rows
     n_c = len(src) - len(drop)
     if out is None:
         out = np.empty((n_c + len(at),) + src.shape[1:], src.dtype)
-    if len(drop) + len(at) > BLOCKS:
+    if len(drop) + len(at) > max(BLOCKS, src.nbytes // BLOCK_BYTES):
         kept = np.ones(len(src), bool)
         kept[drop] = False
         slot = np.zeros(len(out), bool)

@@ -16,33 +16,28 @@ LINUX = sys.platform.startswith("linux")
 
 @pytest.fixture(autouse=True)
 def _keep_this_process(monkeypatch):
-    """In-process calls leave pytest's own THP switch alone (children would inherit it)."""
+    """In-process calls leave pytest's own THP switch alone (children would inherit it) and
+    numpy's advice as it was."""
     monkeypatch.setattr(page_policy, "_disable_thp", lambda: False)
+    monkeypatch.delenv(KEEP_ENV, raising=False)
+    before = multiarray._get_madvise_hugepage()
+    yield
+    multiarray._set_madvise_hugepage(before)
 
 
 def test_numpy_advice_off_when_unset(monkeypatch):
-    before = multiarray._get_madvise_hugepage()
     monkeypatch.delenv(ENV, raising=False)
-    monkeypatch.delenv(KEEP_ENV, raising=False)
-    try:
-        prefer_small_pages()
-        assert os.environ[ENV] == "0"
-        assert multiarray._get_madvise_hugepage() is False
-    finally:
-        multiarray._set_madvise_hugepage(before)
+    prefer_small_pages()
+    assert os.environ[ENV] == "0"
+    assert multiarray._get_madvise_hugepage() is False
 
 
 def test_user_choice_kept(monkeypatch):
-    before = multiarray._get_madvise_hugepage()
     monkeypatch.setenv(ENV, "1")
-    monkeypatch.delenv(KEEP_ENV, raising=False)
     multiarray._set_madvise_hugepage(True)
-    try:
-        prefer_small_pages()
-        assert os.environ[ENV] == "1"
-        assert multiarray._get_madvise_hugepage() is True
-    finally:
-        multiarray._set_madvise_hugepage(before)
+    prefer_small_pages()
+    assert os.environ[ENV] == "1"
+    assert multiarray._get_madvise_hugepage() is True
 
 
 PROBE = ("import os, subprocess, sys\nfrom nprcli.page_policy import thp_disabled\nbefore = thp_disabled()\n"

@@ -18,7 +18,6 @@ from nprcli.errors import NprError
 SPACE, TAB, CR, LF, SLASH = 32, 9, 13, 10, 47
 _CONTINUATION = re.compile(rb"\\[ \t]*(\r?\n|\Z)")
 RUNS_MAX = 20_000  # blocks of consecutive selected lines cut out one by one, up to this many
-THREADED_BYTES = 4 << 20  # files this big parse their v and f lines on two threads
 
 
 class _Lines:
@@ -103,28 +102,6 @@ class _Lines:
         return self.b[self.start[line]:self.end[line]].tobytes().decode("utf-8", "replace").strip()
 
 
-def _numbers_of(lines: _Lines, is_v: np.ndarray, is_f: np.ndarray, threaded: bool):
-    """The numbers of the v lines and of the f lines, as two futures: parsed side by side on
-    two threads for big files (numpy lets go of the GIL in most of the work; each parse has
-    its own copy of its lines' bytes), else one after the other. A parse error comes out of
-    ``result()``, the v lines' first."""
-    from concurrent.futures import Future, ThreadPoolExecutor
-
-    jobs = ((is_v, float, False), (is_f, int, True))
-    if threaded:
-        with ThreadPoolExecutor(max_workers=2) as pool:
-            return [pool.submit(lines.numbers, *job) for job in jobs]
-    out = []
-    for job in jobs:
-        done = Future()
-        try:
-            done.set_result(lines.numbers(*job))
-        except ValueError as exc:
-            done.set_exception(exc)
-        out.append(done)
-    return out
-
-
 def _may_start_a_line(raw: bytes, word: str) -> bool:
     """False when no line can start with ``word`` and a blank (the bytes never occur after a
     line break or at the start): a quick test before the line-by-line one."""
@@ -161,8 +138,7 @@ def read_obj(p: Path, labels: dict | None = None):
         raw.decode("utf-8")  # not text: UnicodeDecodeError, reported by the caller
     is_v, is_f = lines.kind("v"), lines.kind("f")
     is_o = lines.kind("o") if _may_start_a_line(raw, "o") else np.zeros(len(is_v), bool)
-    v_and_f = _numbers_of(lines, is_v, is_f, threaded=len(raw) >= THREADED_BYTES)
-    v, vcount = v_and_f[0].result()
+    v, vcount = lines.numbers(is_v, float)
     if len(vcount) and vcount.min() < 3:
         raise NprError(f"{p}: corrupt OBJ file (a 'v' line has fewer than 3 coordinates)")
     if len(vcount) and (vcount == vcount[0]).all():
@@ -170,7 +146,7 @@ def read_obj(p: Path, labels: dict | None = None):
     else:
         first = np.cumsum(vcount) - vcount
         vertices = np.stack([v[first], v[first + 1], v[first + 2]], axis=1) if len(vcount) else np.zeros((0, 3))
-    idx, fcount = v_and_f[1].result()
+    idx, fcount = lines.numbers(is_f, int, drop_after_slash=True)
     if len(idx) and not idx.all():
         polygon = int(np.searchsorted(np.cumsum(fcount), np.argmin(idx != 0), side="right"))
         line = int(np.flatnonzero(is_f)[polygon]) + 1

@@ -35,6 +35,13 @@ class _Lines:
         self.start = start[start < len(b)]
         self.end = np.append(self.start[1:], len(b))
 
+    def some_start_with(self, letter: str) -> bool:
+        """Whether any line starts with ``letter``: a quick test before ``kind`` or ``word``."""
+        first = self.__dict__.get("_first")
+        if first is None:
+            first = self._first = self.b[self.start]
+        return bool((first == ord(letter)).any())
+
     def kind(self, letter: str) -> np.ndarray:
         """(L,) True for lines starting with ``letter`` and a space."""
         s = self.start
@@ -102,15 +109,6 @@ class _Lines:
         return self.b[self.start[line]:self.end[line]].tobytes().decode("utf-8", "replace").strip()
 
 
-def _may_start_a_line(raw: bytes, word: str) -> bool:
-    """False when no line can start with ``word`` and a blank (the bytes never occur after a
-    line break or at the start): a quick test before the line-by-line one."""
-    w = word.encode()
-    if raw.startswith(w):
-        return True
-    return any(raw.find(b"\n" + w + gap) >= 0 or raw.find(b"\r" + w + gap) >= 0 for gap in (b" ", b"\t"))
-
-
 def _is_number(token: bytes, dtype) -> bool:
     try:
         (float if dtype is float else int)(token)
@@ -137,7 +135,7 @@ def read_obj(p: Path, labels: dict | None = None):
     if (lines.b >= 128).any():
         raw.decode("utf-8")  # not text: UnicodeDecodeError, reported by the caller
     is_v, is_f = lines.kind("v"), lines.kind("f")
-    is_o = lines.kind("o") if _may_start_a_line(raw, "o") else np.zeros(len(is_v), bool)
+    is_o = lines.kind("o") if lines.some_start_with("o") else np.zeros(len(is_v), bool)
     v, vcount = lines.numbers(is_v, float)
     if len(vcount) and vcount.min() < 3:
         raise NprError(f"{p}: corrupt OBJ file (a 'v' line has fewer than 3 coordinates)")
@@ -157,7 +155,7 @@ def read_obj(p: Path, labels: dict | None = None):
     breaks = [(int(faces_before[k]), lines.text_of(int(k))[2:].strip()) for k in o_lines]
     if labels is not None:
         for kind, word, skip in (("material", "usemtl", 7), ("group", "g", 2)):
-            if not _may_start_a_line(raw, word):   # most files have no such statement: no pass over the lines
+            if not lines.some_start_with(word[0]):   # most files have no such statement: no pass over the lines
                 labels[kind] = []
                 continue
             rows = lines.word(word) if len(word) > 1 else lines.kind(word)

@@ -21,6 +21,7 @@ import argparse
 import json
 import os
 import random
+import re
 import shutil
 import signal
 import struct
@@ -34,6 +35,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 PRECIOUS = b"precious: an output from before this run\n"
+STAGE_LINE = re.compile(r"^npr: [a-z_0-9]+ [0-9.]+ s$")   # a -v stage line: "npr: load 0.001 s"
 MESH_EXTS = (".obj", ".off", ".ply", ".stl", ".glb", ".gltf")
 INTERESTING_NUMBERS = ("0", "-0", "1", "-1", "2", "3", "7", "255", "256", "65535", "65536", "2147483647",
                        "-2147483648", "4294967295", "4294967296", "9999999999999", "1e308", "-1e308", "1e-320",
@@ -477,6 +479,8 @@ def run_case(case: Case, folder: Path, runner, main, timeout: float) -> Outcome:
     out = Outcome(True, exit_code=res.exit_code, stderr=res.stderr, warned=warned[:200],
                   seconds=time.perf_counter() - t0)
     err_lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    if "-v" in case.args or "--verbose" in case.args:   # its stage lines come before any error
+        err_lines = [ln for ln in err_lines if not STAGE_LINE.match(ln)]
     if res.exception is not None and not isinstance(res.exception, SystemExit):
         out.ok, out.why = False, f"exception escaped: {type(res.exception).__name__}: {res.exception}"
     elif "Traceback" in res.stderr or "Traceback" in res.stdout:

@@ -400,6 +400,17 @@ def png_large() -> None:
                 d = np.abs(grey[0] - grey[1])[line]
                 agree = (f"   vs cairosvg on {int(line.sum())} line px: mean {d.mean():.2f}, "
                          f"p99 {np.percentile(d, 99):.1f}")
+                try:   # a maintained rasterizer on the same marks, when installed
+                    from bench.skia_raster import skia_rgba
+                    t0 = time.perf_counter()
+                    sk = skia_rgba(drawing)
+                    t_sk = time.perf_counter() - t0
+                    gs = _grey(Image.fromarray(sk, "RGBA"))
+                    ds = np.abs(gs - grey[1])[line | (gs < 254.5)]
+                    agree += (f"\n{'':8s} skia-python on the same marks: {t_sk:.2f} s (paths built in Python), "
+                              f"vs cairosvg mean {ds.mean():.2f}, p99 {np.percentile(ds, 99):.1f}")
+                except ImportError:
+                    agree += "   (skia-python not installed: no comparison with it)"
             except ImportError:
                 agree = "   (cairosvg not installed: no agreement check)"
             print(f"{style:8s} rasterize {min(ras):.2f} s (best of 3), PNG encoding {enc:.2f} s "

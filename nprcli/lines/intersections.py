@@ -399,7 +399,13 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
 
     def narrow(i, j):
         """The exact test of one chunk of candidates: (p, keys, fa, fb) and its unsafe pairs."""
-        keep = ~_share_vertex(fv, i, j)   # most candidates on a surface are neighbours
+        # the grid pairs boxes whose x ranges meet: a y test first drops most of the others
+        # (every test below implies it), then neighbours, most of what is left on a surface
+        bl, bh = (lo_pad, hi_pad) if lo_pad is not None else (lo, hi)
+        keep = bl[1][i] <= bh[1][j]
+        keep &= bl[1][j] <= bh[1][i]
+        i, j = i[keep], j[keep]
+        keep = ~_share_vertex(fv, i, j)
         i, j = i[keep], j[keep]
         if n_obj > 1:
             oi = local_obj[i]

@@ -117,11 +117,13 @@ def refine_near_contours(mesh: Mesh, corner_normals: np.ndarray, crease_edges: n
         # contour faces first: when they are all within tolerance we are done, and a dense mesh
         # never pays for the neighbour ring
         near_ids = np.flatnonzero(near)
-        if _face_errors(cur, cn, camera, near_ids).max(initial=0.0) <= tolerance_px:
+        near_err = _face_errors(cur, cn, camera, near_ids)
+        if near_err.max(initial=0.0) <= tolerance_px:
             break
-        cand = np.flatnonzero(near | _edge_neighbours(cur, near))
+        ring = np.flatnonzero(_edge_neighbours(cur, near))   # each face's error is its own: the ring's alone
         mark = np.zeros(len(cur.faces), bool)
-        mark[cand[_face_errors(cur, cn, camera, cand) > tolerance_px]] = True
+        mark[near_ids[near_err > tolerance_px]] = True
+        mark[ring[_face_errors(cur, cn, camera, ring) > tolerance_px]] = True
         if not mark.any() or len(cur.faces) + 3 * int(mark.sum()) > max_faces:
             break
         cut = _cut_edges(cur, mark)

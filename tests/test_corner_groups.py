@@ -100,7 +100,7 @@ def test_open_strip_flipped_face_and_fin():
 @pytest.mark.parametrize("model", ["stanford-bunny.obj", "fandisk.obj", "truck.obj", "suzanne.obj"])
 def test_scans_and_cad_with_random_creases(model):
     if not (MODELS / model).exists():
-        pytest.skip(f"{model} not in ../shared/models")
+        raise FileNotFoundError(f"test model missing: {MODELS / model}")
     from nprcli import load
     mesh = load(MODELS / model)
     rng = np.random.default_rng(7)

@@ -476,10 +476,9 @@ class Mesh:
         h0, h1 = h[:, 0].astype(dtype), h[:, 1].astype(dtype)
         del h
         same_dir = flat[h0] == flat[h1]
-        flipped = np.flatnonzero(same_dir)
         # consistently oriented smooth edges: twin halves; every other half-edge marks both its ends
         twin = np.full(n, -1, dtype)
-        if len(flipped):
+        if same_dir.any():
             keep = ~same_dir
             twin[h0[keep]], twin[h1[keep]] = h1[keep], h0[keep]
             del keep
@@ -532,12 +531,6 @@ class Mesh:
         graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
         _, labels = connected_components(graph, directed=False)
         return int(len(np.unique(labels[np.unique(self.faces)])))
-
-
-def _next_half(h: np.ndarray) -> np.ndarray:
-    """The half-edge after ``h`` in its face (3f+k -> 3f+(k+1)%3)."""
-    k = h % 3
-    return h - k + np.where(k == 2, 0, k + 1).astype(h.dtype)
 
 
 def _joined_groups(members: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -9,6 +9,7 @@ seconds and a gigabyte. Here lines are classified by their first two bytes, the 
 from __future__ import annotations
 
 import re
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -35,19 +36,21 @@ class _Lines:
         self.start = start[start < len(b)]
         self.end = np.append(self.start[1:], len(b))
 
+    @cached_property
+    def first_bytes(self) -> np.ndarray:
+        """(L,) the first byte of each line."""
+        return self.b[self.start]
+
     def some_start_with(self, letter: str) -> bool:
         """Whether any line starts with ``letter``: a quick test before ``kind`` or ``word``."""
-        first = self.__dict__.get("_first")
-        if first is None:
-            first = self._first = self.b[self.start]
-        return bool((first == ord(letter)).any())
+        return bool((self.first_bytes == ord(letter)).any())
 
     def kind(self, letter: str) -> np.ndarray:
         """(L,) True for lines starting with ``letter`` and a space."""
         s = self.start
         ok = s + 1 < len(self.b)
         out = np.zeros(len(s), bool)
-        out[ok] = (self.b[s[ok]] == ord(letter)) & (self.b[s[ok] + 1] == SPACE)
+        out[ok] = (self.first_bytes[ok] == ord(letter)) & (self.b[s[ok] + 1] == SPACE)
         return out
 
     def _select(self, lines: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -425,6 +425,8 @@ class Pipeline:
 
         from nprcli.visibility.raycast import RayCaster
         _ = surface.bounds, surface.diagonal, surface.face_areas   # made here, not raced for
+        if self.last_view:  # the segments exist: later stages rarely ask for the topology (remade if so)
+            self.stats.count("mesh_cache_bytes_released", surface.release_caches())
         pool = ThreadPoolExecutor(max_workers=1)
         self.__dict__["_caster_build"] = pool.submit(RayCaster, surface)
         pool.shutdown(wait=False)

@@ -1,6 +1,6 @@
-"""Corner groups (the corners of a vertex joined across smooth edges) against a reference that
-walks the faces in plain Python: bow-tie vertices, boundaries, creases, flipped faces and
-non-manifold edges, and scans with random crease sets."""
+"""Corner groups (the corners of a vertex joined across smooth edges), from numpy and from the
+compiled kernel, against a reference that walks the faces in plain Python: bow-tie vertices,
+boundaries, creases, flipped faces and non-manifold edges, and scans with random crease sets."""
 
 from collections import defaultdict
 from pathlib import Path
@@ -11,6 +11,12 @@ import pytest
 from nprcli.mesh.mesh import Mesh
 
 MODELS = Path(__file__).resolve().parents[2] / "shared" / "models"
+
+
+@pytest.fixture(autouse=True, params=["numpy", "compiled"])
+def jit_mode(request, monkeypatch):
+    """Every test both ways: the numpy code and the compiled kernel (nprcli/kernels/topology)."""
+    monkeypatch.setenv("NPR_JIT", "0" if request.param == "numpy" else "1")
 
 
 def reference_groups(faces: np.ndarray, split: set) -> np.ndarray:

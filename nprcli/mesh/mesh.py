@@ -13,6 +13,7 @@ from functools import cached_property
 
 import numpy as np
 
+from nprcli import jit
 from nprcli.mesh.clean import CleanReport, _clean_object, _repeats
 from nprcli.mesh.corners import CornerNormals
 from nprcli.mesh.load import RawObject
@@ -470,6 +471,10 @@ class Mesh:
         n = 3 * nf
         dtype = half_dtype(nf)
         flat = self.faces.reshape(-1)
+        k = jit.kernels("topology", nf)
+        if k is not None:
+            h = self.edge_halfedges[smooth_edges]
+            return k.corner_groups(flat, np.ascontiguousarray(h[:, 0]), np.ascontiguousarray(h[:, 1]))
         corner = np.arange(n, dtype=dtype)
         after = corner + np.tile(np.array([1, 1, -2], dtype), nf)  # the next half-edge in its face
         h = self.edge_halfedges[smooth_edges]

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nprcli import jit
 from nprcli.camera import Camera
 from nprcli.mesh.corners import CornerNormals
 from nprcli.mesh.mesh import Mesh
@@ -154,7 +155,9 @@ def _geometric_normals_at(mesh: Mesh, cn, vertex_mask: np.ndarray):
     from nprcli.mesh.topology import face_cross
     if not vertex_mask.any():
         return cn
-    touch = np.flatnonzero(vertex_mask[mesh.faces].any(axis=1))
+    k = _kernels(mesh)
+    touch = (np.flatnonzero(vertex_mask[mesh.faces].any(axis=1)) if k is None
+             else k.faces_at_vertices(mesh.faces, vertex_mask))
     f = mesh.faces[touch]
     cross = face_cross(mesh.vertices, f)
     acc = np.zeros((len(mesh.vertices), 3))
@@ -202,11 +205,21 @@ def _joined_normals(cn, keep: np.ndarray, faces_out: list, normals_out: list):
     return CornerNormals(table, label, vertex)
 
 
+def _kernels(mesh: Mesh):
+    return jit.kernels("refine", len(mesh.faces))
+
+
 def _face_errors(mesh: Mesh, cn: np.ndarray, camera: Camera, faces: np.ndarray) -> np.ndarray:
     """(K,) worst PN edge bulge in px of the given faces; an edge whose two faces disagree in
     normals (crease, boundary) never gets a bulge."""
     if len(faces) == 0:
         return np.zeros(0)
+    k = _kernels(mesh)
+    if k is not None and isinstance(cn, CornerNormals):
+        fwd = camera.rotation[2]
+        return k.face_errors(mesh.vertices, mesh.faces, np.asarray(faces, np.int64), cn.table, cn.label,
+                             mesh.face_edges, mesh.edge_halfedges, camera.eye, fwd, float(camera.focal),
+                             bool(camera.ortho), float(camera.pixel_scale), 1e-12 * mesh.diagonal, MAX_EDGE_SLOPE)
     err = edge_error_px(mesh, cn[faces], camera, faces)
     fe = mesh.face_edges[faces]
     smooth = _smooth_edges(mesh, cn, fe.reshape(-1)).reshape(fe.shape)
@@ -218,6 +231,10 @@ def _cut_edges(mesh: Mesh, mark: np.ndarray) -> np.ndarray:
     fe = mesh.face_edges
     cut = np.zeros(len(mesh.edges), bool)
     cut[fe[mark].ravel()] = True
+    k = _kernels(mesh)
+    if k is not None:
+        k.close_cut(fe, cut)
+        return cut
     while True:
         promote = cut[fe].sum(axis=1) == 2
         if not promote.any():
@@ -255,7 +272,8 @@ def _edge_neighbours(mesh: Mesh, mask: np.ndarray) -> np.ndarray:
     fe = mesh.face_edges
     hot = np.zeros(len(mesh.edges), bool)
     hot[fe[mask].ravel()] = True
-    return hot[fe].any(axis=1) & ~mask
+    k = _kernels(mesh)
+    return (hot[fe].any(axis=1) if k is None else k.faces_on_edges(fe, hot)) & ~mask
 
 
 def _split(mesh: Mesh, cn: np.ndarray, cut: np.ndarray, crease_keys: np.ndarray):
@@ -281,7 +299,8 @@ def _split(mesh: Mesh, cn: np.ndarray, cut: np.ndarray, crease_keys: np.ndarray)
     vertices = np.vstack([mesh.vertices, new_pos])
     # per face, per edge k: midpoint normal from this face's own corner normals (canonical order)
     faces_out, normals_out, owner_out = [], [], []
-    n_cut = cut[fe].sum(axis=1, dtype=np.int8)
+    k = _kernels(mesh)
+    n_cut = cut[fe].sum(axis=1, dtype=np.int8) if k is None else k.cut_counts(fe, cut)
     keep = n_cut == 0
     for count in (1, 3):
         sel = np.flatnonzero(n_cut == count)

@@ -178,6 +178,10 @@ class EdgeTable(NamedTuple):
 
 def edge_table(faces: np.ndarray, n_vertices: int) -> EdgeTable:
     """The edge table of (F, 3) int64 faces on ``n_vertices`` vertices."""
+    from nprcli import jit
+    k = jit.kernels("topology", len(faces))
+    if k is not None:
+        return EdgeTable(*k.edge_table(faces, n_vertices, half_dtype(len(faces))))
     faces = faces.astype(np.int64, copy=False)
     a = faces.reshape(-1)
     b = np.roll(faces, -1, axis=1).reshape(-1)          # corner k + 1

@@ -1,0 +1,63 @@
+"""Compiled kernels for big meshes, loaded only when a mesh is big enough to repay them.
+
+Some loops over a mesh (union-find over corners, bucketing half-edges by vertex) have no
+numpy expression that is not many full-array passes. For those, ``nprcli/kernels`` holds
+numba versions that give exactly the same arrays as the numpy code. numba costs about 0.3 s
+to import and to load cached machine code, so it is imported only for meshes of at least
+``MIN_FACES`` faces, the first time such a mesh comes; the bunny never pays for it. The
+machine code is cached on disk (numba's ``cache=True``: beside the package, else in the
+user's cache directory), so only the first big mesh on a machine compiles.
+
+``NPR_JIT=0`` never uses the kernels, ``NPR_JIT=1`` always does (the tests compare both
+paths on small meshes); unset: by size. Without a working numba the numpy code runs.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import threading
+from types import ModuleType
+
+MIN_FACES = 200_000
+ENV = "NPR_JIT"
+_lock = threading.Lock()
+_loaded: dict[str, ModuleType | None] = {}
+used: set[str] = set()   # kernel modules this process has used (``npr render --stats``: jit_kernels)
+
+
+def mode() -> str:
+    """'off', 'on' or 'auto' from ``NPR_JIT``."""
+    value = os.environ.get(ENV, "").strip().lower()
+    if value in ("0", "off", "no", "false"):
+        return "off"
+    if value in ("1", "on", "yes", "true"):
+        return "on"
+    return "auto"
+
+
+def kernels(name: str, size: int) -> ModuleType | None:
+    """The kernel module ``nprcli.kernels.<name>`` for work on ``size`` faces (or half-edges
+    / 3), or None when the numpy code should run: too small, ``NPR_JIT=0``, or no numba."""
+    m = mode()
+    if m == "off" or (m == "auto" and size < MIN_FACES):
+        return None
+    with _lock:
+        if name not in _loaded:
+            try:
+                _loaded[name] = importlib.import_module(f"nprcli.kernels.{name}")
+            except Exception:  # noqa: BLE001  numba missing or not working with this numpy: numpy runs
+                _loaded[name] = None
+        module = _loaded[name]
+    if module is not None:
+        used.add(name)
+    return module
+
+
+def available() -> bool:
+    """Whether numba imports here."""
+    try:
+        importlib.import_module("numba")
+    except Exception:  # noqa: BLE001
+        return False
+    return True

@@ -1,0 +1,144 @@
+"""Compiled edge table and corner groups (``nprcli.mesh.topology.edge_table``,
+``Mesh._corner_groups``): the same arrays, in O(H) passes instead of sorts and doubling rounds."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, nogil=True)
+def _bucket_by_lower(faces, n_vertices):
+    """Half-edges 3 f + k grouped by their lower vertex (counting sort, stable), each group
+    then ordered by the upper vertex (insertion sort, stable). Returns (start (V+1,), half
+    ids (H,), upper vertex of each (H,)) in that order."""
+    nf = faces.shape[0]
+    start = np.zeros(n_vertices + 1, np.int64)
+    for f in range(nf):
+        for k in range(3):
+            a = faces[f, k]
+            b = faces[f, (k + 1) % 3]
+            start[min(a, b) + 1] += 1
+    for v in range(n_vertices):
+        start[v + 1] += start[v]
+    fill = start[:-1].copy()
+    half = np.empty(3 * nf, np.int64)
+    upper = np.empty(3 * nf, np.int64)
+    for f in range(nf):
+        for k in range(3):
+            a = faces[f, k]
+            b = faces[f, (k + 1) % 3]
+            lo = min(a, b)
+            i = fill[lo]
+            fill[lo] = i + 1
+            half[i] = 3 * f + k
+            upper[i] = max(a, b)
+    for v in range(n_vertices):
+        for i in range(start[v] + 1, start[v + 1]):
+            u, h = upper[i], half[i]
+            j = i - 1
+            while j >= start[v] and upper[j] > u:
+                upper[j + 1] = upper[j]
+                half[j + 1] = half[j]
+                j -= 1
+            upper[j + 1] = u
+            half[j + 1] = h
+    return start, half, upper
+
+
+@numba.njit(cache=True, nogil=True)
+def _edges_of_buckets(start, half, upper, n_vertices, edges, face_edges, counts, halves):
+    """Fills the table's arrays (sized for E edges) from ``_bucket_by_lower``'s order."""
+    e = -1
+    for v in range(n_vertices):
+        prev = -1
+        for i in range(start[v], start[v + 1]):
+            u = upper[i]
+            if u != prev:
+                e += 1
+                edges[e, 0] = v
+                edges[e, 1] = u
+                counts[e] = 0
+                halves[e, 0] = half[i]
+                halves[e, 1] = -1
+                prev = u
+            elif counts[e] == 1:
+                halves[e, 1] = half[i]
+            counts[e] += 1
+            face_edges[half[i]] = e
+
+
+@numba.njit(cache=True, nogil=True)
+def _count_edges(start, upper, n_vertices):
+    n = 0
+    for v in range(n_vertices):
+        prev = -1
+        for i in range(start[v], start[v + 1]):
+            if upper[i] != prev:
+                n += 1
+                prev = upper[i]
+    return n
+
+
+def edge_table(faces: np.ndarray, n_vertices: int, halves_dtype):
+    """(edges (E, 2) int64, face_edges (F, 3) int64, counts (E,) int32, halves (E, 2)) exactly
+    as ``topology.edge_table`` makes them."""
+    faces = np.ascontiguousarray(faces, dtype=np.int64)
+    start, half, upper = _bucket_by_lower(faces, n_vertices)
+    n_edges = _count_edges(start, upper, n_vertices)
+    edges = np.empty((n_edges, 2), np.int64)
+    face_edges = np.empty(3 * len(faces), np.int64)
+    counts = np.empty(n_edges, np.int32)
+    halves = np.empty((n_edges, 2), halves_dtype)
+    _edges_of_buckets(start, half, upper, n_vertices, edges, face_edges, counts, halves)
+    return edges, face_edges.reshape(-1, 3), counts, halves
+
+
+@numba.njit(cache=True, nogil=True)
+def _find(parent, c):
+    root = c
+    while parent[root] != root:
+        root = parent[root]
+    while parent[c] != root:  # path compression
+        nxt = parent[c]
+        parent[c] = root
+        c = nxt
+    return root
+
+
+@numba.njit(cache=True, nogil=True)
+def _join(parent, a, b):
+    ra, rb = _find(parent, a), _find(parent, b)
+    if ra < rb:
+        parent[rb] = ra
+    elif rb < ra:
+        parent[ra] = rb
+
+
+@numba.njit(cache=True, nogil=True)
+def corner_groups(flat, h0, h1):
+    """(3F,) labels of corners joined across the smooth edges whose two half-edges are
+    (h0[i], h1[i]), numbered by each group's smallest corner: ``Mesh._corner_groups``.
+    A half-edge h runs from corner h's vertex to the next corner's in its face."""
+    n = flat.shape[0]
+    parent = np.arange(n).astype(h0.dtype)
+    for i in range(h0.shape[0]):
+        a, b = h0[i], h1[i]
+        na = a + 1 if a % 3 < 2 else a - 2
+        nb = b + 1 if b % 3 < 2 else b - 2
+        if flat[a] == flat[b]:
+            _join(parent, a, b)
+            _join(parent, na, nb)
+        else:
+            _join(parent, a, nb)
+            _join(parent, na, b)
+    label = np.empty(n, h0.dtype)
+    groups = 0
+    for c in range(n):  # a root is its group's smallest corner, so it comes first
+        r = _find(parent, c)
+        if r == c:
+            label[c] = groups
+            groups += 1
+        else:
+            label[c] = label[r]
+    return label

@@ -1,0 +1,128 @@
+"""The compiled kernels (nprcli/kernels, used from 200k faces) against the numpy code they
+stand in for, on small meshes with ``NPR_JIT=1``: edge tables, refinement's masks and errors,
+and whole refinements. Corner groups are checked both ways in test_corner_groups."""
+
+import numpy as np
+import pytest
+
+from nprcli import jit
+from nprcli.camera import Camera
+from nprcli.mesh import refine as R
+from nprcli.mesh.topology import edge_table, half_dtype
+from tests.support import MODELS
+
+
+def both(monkeypatch, fn):
+    """(numpy result, compiled result) of fn()."""
+    monkeypatch.setenv("NPR_JIT", "0")
+    a = fn()
+    monkeypatch.setenv("NPR_JIT", "1")
+    b = fn()
+    return a, b
+
+
+def assert_same(a, b):
+    assert type(a) is type(b)
+    if isinstance(a, tuple):
+        assert len(a) == len(b)
+        for x, y in zip(a, b):
+            assert_same(x, y)
+    else:
+        assert a.dtype == b.dtype and a.shape == b.shape
+        np.testing.assert_array_equal(a, b)
+
+
+def test_numba_is_there(monkeypatch):
+    """make test installs numba: a missing or broken one must fail here, not pass as numpy."""
+    monkeypatch.setenv("NPR_JIT", "1")
+    assert jit.kernels("topology", 0) is not None
+    assert jit.kernels("refine", 0) is not None
+
+
+def test_modes(monkeypatch):
+    monkeypatch.setenv("NPR_JIT", "0")
+    assert jit.kernels("topology", 10 ** 9) is None
+    monkeypatch.delenv("NPR_JIT")
+    assert jit.kernels("topology", jit.MIN_FACES - 1) is None
+    assert jit.kernels("topology", jit.MIN_FACES) is not None
+    monkeypatch.setenv("NPR_JIT", "1")
+    assert jit.kernels("no_such_kernels", 0) is None  # a module that does not load: numpy runs
+
+
+def random_faces(rng, n_vertices, n_faces):
+    """Faces with repeated edges in both directions, non-manifold fins and unused vertices."""
+    f = rng.integers(0, n_vertices, size=(n_faces, 3))
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])]
+    return np.concatenate([f, f[: len(f) // 4, ::-1], f[: len(f) // 8]])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_edge_table_random(monkeypatch, seed):
+    rng = np.random.default_rng(seed)
+    nv = int(rng.integers(3, 200))
+    f = random_faces(rng, nv, int(rng.integers(1, 400)))
+    nv += 5  # vertices no face uses
+    a, b = both(monkeypatch, lambda: tuple(edge_table(f, nv)))
+    assert_same(a, b)
+    assert b[3].dtype == half_dtype(len(f))
+
+
+def test_edge_table_empty_and_one(monkeypatch):
+    for f in (np.zeros((0, 3), np.int64), np.array([[0, 1, 2]])):
+        assert_same(*both(monkeypatch, lambda: tuple(edge_table(f, 3))))
+
+
+@pytest.mark.parametrize("model", ["stanford-bunny.obj", "fandisk.obj", "teapot.obj", "wingnut.obj"])
+def test_edge_table_models(monkeypatch, model):
+    from nprcli import load
+    mesh = load(MODELS / model)
+    assert_same(*both(monkeypatch, lambda: tuple(edge_table(mesh.faces, len(mesh.vertices)))))
+
+
+def bunny_view(tolerance_px, ortho=False):
+    from nprcli import load
+    mesh = load(MODELS / "stanford-bunny.obj")
+    lo, hi = mesh.bounds
+    c = 0.5 * (lo + hi)
+    camera = Camera(eye=c + np.array([0.3, 0.1, 2.2]) * mesh.diagonal, target=c, up=(0, 1, 0), fov_deg=30,
+                    width=800, height=800, ortho=ortho, ortho_height=0.6 * mesh.diagonal)
+    creases = np.flatnonzero(mesh.edge_cos_dihedral < np.cos(np.radians(40)))
+    return mesh, mesh.corner_normals(creases), creases, camera
+
+
+@pytest.mark.parametrize("tolerance", [0.05, 0.3])
+def test_refinement_same_both_ways(monkeypatch, tolerance):
+    """Whole refinements: the same faces split, the same vertices, normals and creases."""
+    def run():
+        mesh, cn, creases, camera = bunny_view(tolerance)
+        r = R.refine_near_contours(mesh, cn, creases, camera, tolerance)
+        return r.mesh.faces, r.mesh.vertices, np.asarray(r.corner_normals), r.crease_edges, r.levels, r.faces_split
+    a, b = both(monkeypatch, run)
+    assert a[4] >= 1 and a[5] > 0  # the test refines
+    for x, y in zip(a[:4], b[:4]):
+        assert_same(x, y)
+    assert a[4:] == b[4:]
+
+
+@pytest.mark.parametrize("ortho", [False, True])
+def test_face_errors_close(monkeypatch, ortho):
+    mesh, cn, _, camera = bunny_view(0.1, ortho)
+    ids = np.arange(0, len(mesh.faces), 3)
+    a, b = both(monkeypatch, lambda: R._face_errors(mesh, cn, camera, ids))
+    assert a.shape == b.shape and np.isfinite(b).all()
+    np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-15)
+    assert (a > 0).mean() > 0.5
+
+
+def test_masks_same(monkeypatch):
+    mesh, cn, _, camera = bunny_view(0.1)
+    rng = np.random.default_rng(3)
+    mark = rng.random(len(mesh.faces)) < 0.01
+    assert_same(*both(monkeypatch, lambda: R._edge_neighbours(mesh, mark)))
+    assert_same(*both(monkeypatch, lambda: R._cut_edges(mesh, mark)))
+    from nprcli.kernels import refine as K
+    cut = R._cut_edges(mesh, mark)
+    np.testing.assert_array_equal(K.cut_counts(mesh.face_edges, cut), cut[mesh.face_edges].sum(axis=1))
+    vmask = rng.random(len(mesh.vertices)) < 0.02
+    np.testing.assert_array_equal(K.faces_at_vertices(mesh.faces, vmask),
+                                  np.flatnonzero(vmask[mesh.faces].any(axis=1)))

@@ -8,6 +8,7 @@ import pytest
 from nprcli import jit
 from nprcli.camera import Camera
 from nprcli.mesh import refine as R
+from nprcli.mesh.mesh import Mesh
 from nprcli.mesh.topology import edge_table, half_dtype
 from tests.support import MODELS
 
@@ -126,3 +127,29 @@ def test_masks_same(monkeypatch):
     vmask = rng.random(len(mesh.vertices)) < 0.02
     np.testing.assert_array_equal(K.faces_at_vertices(mesh.faces, vmask),
                                   np.flatnonzero(vmask[mesh.faces].any(axis=1)))
+
+
+@pytest.mark.parametrize("model", ["stanford-bunny.obj", "fandisk.obj", "truck.obj", "wingnut.obj"])
+def test_assembled_mesh_same(monkeypatch, model):
+    """Loading a model (cleaning, edge table, areas, winding flips, dihedral angles) gives the
+    same arrays both ways."""
+    from nprcli import load
+
+    def run():
+        m = load(MODELS / model)
+        return (m.faces, m.vertices, m.edges, m.face_edges, m.edge_face_count, m.edge_halfedges, m.face_areas,
+                m.edge_cos_dihedral, m._winding_flipped)
+    assert_same(*both(monkeypatch, run))
+
+
+def test_degenerate_and_flipped_faces_same(monkeypatch):
+    """Zero-area faces, a flipped face, a fin of three faces: areas, flips and angles."""
+    from nprcli.mesh.load import RawObject
+
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0.5], [2, 0, 0], [0.5, 0.5, 1], [3, 0, 0]], float)
+    f = np.array([[0, 1, 2], [2, 1, 3], [1, 4, 3], [1, 2, 5], [3, 1, 4], [0, 4, 6]])
+
+    def run():
+        m = Mesh.from_objects([RawObject("o", v.copy(), f.copy())])
+        return m.faces, m.face_areas, m.edge_cos_dihedral, m._winding_flipped, m.edge_face_count
+    assert_same(*both(monkeypatch, run))

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -142,3 +144,42 @@ def corner_groups(flat, h0, h1):
         else:
             label[c] = label[r]
     return label
+
+
+@numba.njit(cache=True, nogil=True)
+def _unit_component(cross, f, k, two_eps):
+    x, y, z = cross[f, 0], cross[f, 1], cross[f, 2]
+    length = math.sqrt(x * x + y * y + z * z)
+    return cross[f, k] / length if length > two_eps else 0.0
+
+
+@numba.njit(cache=True, nogil=True)
+def areas_flips_dihedral(cross, flat, halves, counts, eps, areas, flipped, cos):
+    """Fills areas (F,) = |cross| / 2, flipped (E,) (``topology.winding_flipped``) and cos (E,)
+    (``topology.cos_dihedral`` of ``unit_normal_columns(cross, eps)``, faces of area <= eps
+    flat), with the same bits. cross (F, 3); flat (3F,) the faces' corners."""
+    for f in range(cross.shape[0]):
+        x, y, z = cross[f, 0], cross[f, 1], cross[f, 2]
+        areas[f] = math.sqrt(x * x + y * y + z * z) * 0.5
+    two_eps = 2 * eps
+    for e in range(halves.shape[0]):
+        h0, h1 = halves[e, 0], halves[e, 1]
+        two = h1 >= 0
+        flip = two and flat[h0] == flat[h1]
+        flipped[e] = flip
+        f0 = h0 // 3
+        f1 = h1 // 3 if two else f0
+        c = 0.0
+        for k in range(3):
+            term = _unit_component(cross, f0, k, two_eps) * _unit_component(cross, f1, k, two_eps)
+            c = term if k == 0 else c + term
+        if flip:
+            c = -c
+        if c < -1.0:
+            c = -1.0
+        elif c > 1.0:
+            c = 1.0
+        plain = two and not (areas[f0] <= eps) and not (areas[f1] <= eps)
+        cos[e] = c if plain else 1.0
+        if counts[e] > 2:
+            cos[e] = -1.0

@@ -78,11 +78,21 @@ class _Assembly:
             out = self.halves[es]
             np.add(halves, 3 * self.f_off[i], out=out)
             out[halves < 0] = -1
+        areas = self.areas[fs]
+        k = jit.kernels("topology", len(f))
+        if k is not None:
+            k.areas_flips_dihedral(np.ascontiguousarray(cross), f.reshape(-1), halves, counts, self.eps, areas,
+                                   self.flipped[es], self.cos[es])
+            self._let_go(i)
+            return
         flipped = self._flipped(c)
         self.flipped[es] = flipped
-        areas = self.areas[fs]
         np.multiply(row_norm(cross), 0.5, out=areas)
         self.cos[es] = cos_dihedral(unit_normal_columns(cross, self.eps), areas <= self.eps, halves, flipped, counts)
+        self._let_go(i)
+
+    def _let_go(self, i: int) -> None:
+        c = self.cleaned[i]
         if id(c.table) not in self._shared:
             self.cleaned[i] = c._replace(table=None, cross=None, flipped=None)
 

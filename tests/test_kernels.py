@@ -153,3 +153,17 @@ def test_degenerate_and_flipped_faces_same(monkeypatch):
         m = Mesh.from_objects([RawObject("o", v.copy(), f.copy())])
         return m.faces, m.face_areas, m.edge_cos_dihedral, m._winding_flipped, m.edge_face_count
     assert_same(*both(monkeypatch, run))
+
+
+@pytest.mark.parametrize("model", ["stanford-bunny.obj", "fandisk.obj", "truck.obj"])
+@pytest.mark.parametrize("angle", [None, 30.0])
+def test_corner_normals_same(monkeypatch, model, angle):
+    """Area-weighted corner normals, one per vertex or split at creases: the same bits."""
+    from nprcli import load
+
+    def run():
+        m = load(MODELS / model)
+        split = None if angle is None else np.flatnonzero(m.edge_cos_dihedral < np.cos(np.radians(angle)))
+        cn = m.corner_normals(split)
+        return cn.table, cn.label, cn.vertex
+    assert_same(*both(monkeypatch, run))

@@ -183,3 +183,49 @@ def areas_flips_dihedral(cross, flat, halves, counts, eps, areas, flipped, cos):
         cos[e] = c if plain else 1.0
         if counts[e] > 2:
             cos[e] = -1.0
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _cross_of(vertices, faces, f):
+    a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+    e10, e11, e12 = vertices[b, 0] - vertices[a, 0], vertices[b, 1] - vertices[a, 1], vertices[b, 2] - vertices[a, 2]
+    e20, e21, e22 = vertices[c, 0] - vertices[a, 0], vertices[c, 1] - vertices[a, 1], vertices[c, 2] - vertices[a, 2]
+    return e11 * e22 - e12 * e21, e12 * e20 - e10 * e22, e10 * e21 - e11 * e20
+
+
+@numba.njit(cache=True, nogil=True)
+def group_sums(vertices, faces, label, n_groups):
+    """(G, 3) sums of the faces' edge cross products over the corners of each group, and (G,)
+    each group's vertex: ``Mesh.corner_normals``'s bincounts, in their order (corner by
+    corner), with ``face_cross``'s bits. label (3F,)."""
+    sums = np.zeros((n_groups, 3))
+    vertex = np.zeros(n_groups, np.int64)
+    for f in range(faces.shape[0]):
+        x, y, z = _cross_of(vertices, faces, f)
+        for k in range(3):
+            g = label[3 * f + k]
+            sums[g, 0] += x
+            sums[g, 1] += y
+            sums[g, 2] += z
+            vertex[g] = faces[f, k]
+    return sums, vertex
+
+
+@numba.njit(cache=True, nogil=True)
+def vertex_sums(vertices, faces):
+    """(V, 3) per-vertex sums of the faces' edge cross products, as ``Mesh.corner_normals``
+    adds them: one running sum per corner slot k, the three then added in order."""
+    nv = vertices.shape[0]
+    part = np.zeros((3, nv, 3))
+    for f in range(faces.shape[0]):
+        x, y, z = _cross_of(vertices, faces, f)
+        for k in range(3):
+            v = faces[f, k]
+            part[k, v, 0] += x
+            part[k, v, 1] += y
+            part[k, v, 2] += z
+    out = np.empty((nv, 3))
+    for v in range(nv):
+        for c in range(3):
+            out[v, c] = 0.0 + part[0, v, c] + part[1, v, c] + part[2, v, c]
+    return out

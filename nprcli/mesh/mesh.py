@@ -433,25 +433,33 @@ class Mesh:
         boundary or non-manifold edges, so a CAD part's flat faces keep flat normals.
         """
         nf = len(self.faces)
+        k = jit.kernels("topology", nf)
         fc = self.__dict__.get("_face_cross")  # area-weighted normals; made here, not kept, if not made yet
-        fc = face_cross(self.vertices, self.faces) if fc is None else fc
+        if fc is None and k is None:
+            fc = face_cross(self.vertices, self.faces)
         if split_edges is None or not len(split_edges):  # one group per vertex
             n_v = len(self.vertices)
-            sums = np.empty((n_v, 3))
-            for c in range(3):
-                sums[:, c] = sum(np.bincount(self.faces[:, k], weights=fc[:, c], minlength=n_v) for k in range(3))
             label, vertex = self.faces, np.arange(n_v)
+            if k is not None:
+                sums = k.vertex_sums(self.vertices, self.faces)
+            else:
+                sums = np.empty((n_v, 3))
+                for c in range(3):
+                    sums[:, c] = sum(np.bincount(self.faces[:, j], weights=fc[:, c], minlength=n_v) for j in range(3))
         else:
             smooth = self.edge_face_count == 2
             smooth[split_edges] = False
             flat_label = self._corner_groups(np.flatnonzero(smooth))
             label = flat_label.reshape(nf, 3)
             n_groups = int(flat_label.max()) + 1
-            sums = np.empty((n_groups, 3))
-            for c in range(3):  # scatter_add of the cross products repeated per corner, a column at a time
-                sums[:, c] = np.bincount(flat_label, weights=np.repeat(fc[:, c], 3), minlength=n_groups)
-            vertex = np.zeros(n_groups, np.int64)
-            vertex[flat_label] = self.faces.reshape(-1)
+            if k is not None:
+                sums, vertex = k.group_sums(self.vertices, self.faces, flat_label, n_groups)
+            else:
+                sums = np.empty((n_groups, 3))
+                for c in range(3):  # scatter_add of the cross products repeated per corner, a column at a time
+                    sums[:, c] = np.bincount(flat_label, weights=np.repeat(fc[:, c], 3), minlength=n_groups)
+                vertex = np.zeros(n_groups, np.int64)
+                vertex[flat_label] = self.faces.reshape(-1)
         del fc
         length = row_norm(sums)
         ok = length > 0

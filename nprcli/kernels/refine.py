@@ -12,12 +12,12 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _next(h):
     return h + 1 if h % 3 < 2 else h - 2
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _same_normal(table, lab, a, b):
     ga, gb = lab[a], lab[b]
     if ga == gb:
@@ -25,7 +25,7 @@ def _same_normal(table, lab, a, b):
     return table[ga, 0] == table[gb, 0] and table[ga, 1] == table[gb, 1] and table[ga, 2] == table[gb, 2]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _smooth(e, halves, flat, table, lab):
     """Edge e has two faces that use the same corner normals on it (``_smooth_edge_mask``)."""
     h0, h1 = halves[e, 0], halves[e, 1]
@@ -39,7 +39,7 @@ def _smooth(e, halves, flat, table, lab):
     return _same_normal(table, lab, a0, a1) and _same_normal(table, lab, b0, b1)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def face_errors(vertices, faces, ids, table, label, face_edges, halves, eye, depth_axis, focal,
                 ortho, pixel_scale, min_depth, max_slope):
     """(K,) worst PN edge bulge in px over the smooth edges of faces ``ids`` (K,):
@@ -82,7 +82,7 @@ def face_errors(vertices, faces, ids, table, label, face_edges, halves, eye, dep
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def faces_on_edges(face_edges, hot):
     """(F,) bool: faces with an edge where ``hot`` (E,) is set."""
     nf = face_edges.shape[0]
@@ -92,7 +92,7 @@ def faces_on_edges(face_edges, hot):
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def close_cut(face_edges, cut):
     """Sets ``cut`` (E,) on the third edge of every face with two cut edges, until none has
     exactly two (``refine._cut_edges``'s closure; the same fixed point)."""
@@ -108,7 +108,7 @@ def close_cut(face_edges, cut):
                 changed = True
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def cut_counts(face_edges, cut):
     """(F,) int8 cut edges of each face."""
     nf = face_edges.shape[0]
@@ -118,7 +118,7 @@ def cut_counts(face_edges, cut):
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def faces_at_vertices(faces, mask):
     """(K,) ascending ids of faces with a corner where ``mask`` (V,) is set."""
     nf = faces.shape[0]

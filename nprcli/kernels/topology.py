@@ -96,7 +96,7 @@ def edge_table(faces: np.ndarray, n_vertices: int, halves_dtype):
     return edges, face_edges.reshape(-1, 3), counts, halves
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _find(parent, c):
     root = c
     while parent[root] != root:
@@ -108,7 +108,7 @@ def _find(parent, c):
     return root
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _join(parent, a, b):
     ra, rb = _find(parent, a), _find(parent, b)
     if ra < rb:
@@ -146,7 +146,7 @@ def corner_groups(flat, h0, h1):
     return label
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _unit_component(cross, f, k, two_eps):
     x, y, z = cross[f, 0], cross[f, 1], cross[f, 2]
     length = math.sqrt(x * x + y * y + z * z)

@@ -10,6 +10,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from nprcli import jit
 from nprcli.mesh.load import RawObject
 from nprcli.mesh.topology import (
     CHUNK,
@@ -26,15 +27,29 @@ from nprcli.mesh.topology import (
 WELD_RELATIVE = 1e-9  # weld grid, relative to the bounding-box diagonal: seams and exact duplicates only
 
 
-def _box(vertices: np.ndarray) -> tuple[np.ndarray, float]:
+def _kernels(vertices: np.ndarray, faces: np.ndarray):
+    """``nprcli.kernels.clean`` for cleaning these (F, 3) faces on float64 (V, 3) vertices, or
+    None: the numpy code runs (small meshes, ``NPR_JIT=0``, other dtypes)."""
+    if vertices.dtype != np.float64 or faces.dtype.kind not in "iu":
+        return None
+    return jit.kernels("clean", len(faces))
+
+
+def _box(vertices: np.ndarray, k=None) -> tuple[np.ndarray, float]:
     """Low corner (3,) and diagonal length (1 when there is no extent) of (V, 3) vertices."""
+    if k is not None and len(vertices):
+        lo, hi = k.bounds(vertices)
+        return lo, float(np.linalg.norm(hi - lo)) or 1.0
     lo = vertices.min(0)
     return lo, float(np.linalg.norm(vertices.max(0) - lo)) or 1.0
 
 
-def _weld(vertices: np.ndarray, faces: np.ndarray, lo: np.ndarray, diag: float) -> tuple[np.ndarray, np.ndarray, int]:
+def _weld(vertices: np.ndarray, faces: np.ndarray, lo: np.ndarray, diag: float,
+          k=None) -> tuple[np.ndarray, np.ndarray, int]:
     """Merge vertices closer than a diagonal-relative grid; returns (vertices, faces, merged).
-    ``lo`` and ``diag`` are the vertices' ``_box``."""
+    ``lo`` and ``diag`` are the vertices' ``_box``; ``k``: the kernels (``_kernels``)."""
+    if k is not None:
+        return k.weld(vertices, faces, lo, diag * WELD_RELATIVE)
     q = np.round((vertices - lo) / (diag * WELD_RELATIVE)).astype(np.int64)
     if _all_distinct(q):  # the common case: nothing to merge, ids stay as they are
         return vertices, faces, 0
@@ -75,8 +90,10 @@ def _same_rows(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return unique_rows(q)
 
 
-def _distinct_faces(f: np.ndarray, n_vertices: int) -> np.ndarray:
+def _distinct_faces(f: np.ndarray, n_vertices: int, k=None) -> np.ndarray:
     """Ids (ascending) of the first of each set of faces on the same three vertices."""
+    if k is not None:
+        return k.distinct_faces(f, n_vertices)
     a, b, c = f[:, 0], f[:, 1], f[:, 2]
     lo, hi = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
     n = n_vertices + 1
@@ -89,12 +106,13 @@ def _distinct_faces(f: np.ndarray, n_vertices: int) -> np.ndarray:
     return first
 
 
-def orient_faces(vertices: np.ndarray, faces: np.ndarray, table=None, flipped=None) -> tuple[np.ndarray, int]:
+def orient_faces(vertices: np.ndarray, faces: np.ndarray, table=None, flipped=None,
+                 k=None) -> tuple[np.ndarray, int]:
     """Make the winding consistent across every manifold edge, per connected patch, and point
     closed patches outward (positive signed volume), open ones the way most faces already
     were. Returns (faces, number flipped). Non-manifold edges do not propagate orientation.
     ``table`` is ``edge_table(faces, len(vertices))`` and ``flipped`` its
-    ``winding_flipped`` when the caller has them already.
+    ``winding_flipped`` when the caller has them already; ``k``: the kernels (``_kernels``).
 
     A breadth-first walk over faces, only when some edge has both faces running it the same
     way (clean meshes pay one vectorized check)."""
@@ -103,13 +121,28 @@ def orient_faces(vertices: np.ndarray, faces: np.ndarray, table=None, flipped=No
         table = edge_table(faces, len(vertices))
     _, _, counts, halves = table
     if flipped is None:
-        flipped = winding_flipped(faces, halves)
+        flipped = _winding_flipped(faces, halves, k)
+    if not (k.any_flipped_pair(flipped, counts) if k is not None else (flipped & (counts == 2)).any()):
+        return faces, 0                      # no edge has both faces running it the same way
     pair = counts == 2
-    if not (flipped & pair).any():           # both faces run an edge the same way: inconsistent
-        return faces, 0
     h0, h1 = halves[pair, 0], halves[pair, 1]
     same = flipped[pair]
     f0, f1 = h0 // 3, h1 // 3
+    if k is not None:
+        sign, patch, n_patch = k.orient_walk(f0, f1, same, nf)
+    else:
+        sign, patch, n_patch = _walk(f0, f1, same, nf)
+    return _turn(vertices, faces, halves, counts, sign, patch, n_patch)
+
+
+def _winding_flipped(faces: np.ndarray, halves: np.ndarray, k=None) -> np.ndarray:
+    """``winding_flipped`` (E,), by the kernels ``k`` when given."""
+    return winding_flipped(faces, halves) if k is None else k.winding_flipped(faces, halves)
+
+
+def _walk(f0: np.ndarray, f1: np.ndarray, same: np.ndarray, nf: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """Breadth-first over the (P,) links f0 - f1 between faces (``same``: both faces run their
+    edge the same way): (sign (F,) int8 +1 keep / -1 flip, patch (F,) int64, number of patches)."""
     # face adjacency (CSR) with the parity of each link
     src = np.concatenate([f0, f1])
     dst = np.concatenate([f1, f0])
@@ -117,10 +150,8 @@ def orient_faces(vertices: np.ndarray, faces: np.ndarray, table=None, flipped=No
     o = np.argsort(src, kind="stable")
     src, dst, par = src[o], dst[o], par[o]
     start = np.searchsorted(src, np.arange(nf + 1))
-    sign = np.zeros(nf, np.int8)            # 0 unvisited, +1 keep, -1 flip
-    patch = np.full(nf, -1, np.int64)
     dst_l, par_l, start_l = dst.tolist(), par.tolist(), start.tolist()
-    sign_l = [0] * nf
+    sign_l = [0] * nf                       # 0 unvisited, +1 keep, -1 flip
     patch_l = [-1] * nf
     n_patch = 0
     from collections import deque
@@ -138,7 +169,12 @@ def orient_faces(vertices: np.ndarray, faces: np.ndarray, table=None, flipped=No
                     patch_l[g] = n_patch
                     queue.append(g)
         n_patch += 1
-    sign, patch = np.array(sign_l, np.int8), np.array(patch_l, np.int64)
+    return np.array(sign_l, np.int8), np.array(patch_l, np.int64), n_patch
+
+
+def _turn(vertices: np.ndarray, faces: np.ndarray, halves: np.ndarray, counts: np.ndarray, sign: np.ndarray,
+          patch: np.ndarray, n_patch: int) -> tuple[np.ndarray, int]:
+    """Faces (F, 3) turned by the walk's ``sign`` (F,) and per ``patch`` (F,), and how many flipped."""
     # per patch: outward if closed (signed volume), else the majority
     tri = vertices[faces]
     vol = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])) * sign
@@ -154,7 +190,6 @@ def orient_faces(vertices: np.ndarray, faces: np.ndarray, table=None, flipped=No
     return out, int(flip.sum())
 
 
-
 # A face is degenerate when its height over its longest edge is below SLIVER_RATIO of that edge
 # (2 * area < SLIVER_RATIO * longest**2: needles and collinear slivers, whatever the scale), or
 # when its longest edge is below POINT_RELATIVE of the object's diagonal (a point: ten weld grid
@@ -168,9 +203,12 @@ POINT_RELATIVE = 1e-8
 REPAIR_PASSES = 8  # collapse, split, look again: a split can leave a needle for the next pass
 
 
-def _shape(vertices: np.ndarray, faces: np.ndarray, point: float) -> tuple[np.ndarray, np.ndarray]:
+def _shape(vertices: np.ndarray, faces: np.ndarray, point: float, k=None) -> tuple[np.ndarray, np.ndarray]:
     """Cross products (F, 3) (the same bits as ``face_cross``) and (F,) True for degenerate
     faces (see SLIVER_RATIO); ``point`` is the edge length below which a face is a point."""
+    if k is not None:
+        cross, bad, _ = k.shape(vertices, faces, SLIVER_RATIO, point)
+        return cross, bad
     cols = vertex_columns(vertices, len(faces))
     cross = np.empty((len(faces), 3), vertices.dtype)
     bad = np.empty(len(faces), bool)
@@ -293,15 +331,16 @@ class _Slivers(NamedTuple):
     split: int
 
 
-def _remove_slivers(vertices: np.ndarray, faces: np.ndarray, diagonal: float) -> _Slivers:
+def _remove_slivers(vertices: np.ndarray, faces: np.ndarray, diagonal: float, k=None) -> _Slivers:
     """Faces (F, 3) without degenerate ones (see SLIVER_RATIO), their neighbours kept joined:
     needles and point-like faces collapse (their short edges' vertices merge, every face on such
     an edge goes), collinear slivers go and the faces they glued at a T-junction are split at
-    its vertex. Clean meshes pay one pass over the faces (the cross products are kept)."""
+    its vertex. Clean meshes pay one pass over the faces (the cross products are kept).
+    ``k``: the kernels (``_kernels``)."""
     point = POINT_RELATIVE * diagonal
     n_in, merged, split = len(faces), 0, 0
     for _ in range(REPAIR_PASSES):
-        cross, bad = _shape(vertices, faces, point)
+        cross, bad = _shape(vertices, faces, point, k)
         if not bad.any():
             return _Slivers(faces, cross, n_in + split - len(faces), merged, split)
         pairs = _collapse_pairs(vertices, faces[bad], point)
@@ -316,7 +355,7 @@ def _remove_slivers(vertices: np.ndarray, faces: np.ndarray, diagonal: float) ->
             split += n
             if not n:  # nothing new to look at
                 return _Slivers(faces, cross[~bad], n_in + split - len(faces), merged, split)
-    cross, bad = _shape(vertices, faces, point)  # out of passes: what is left goes as it is
+    cross, bad = _shape(vertices, faces, point, k)  # out of passes: what is left goes as it is
     faces, cross = faces[~bad], cross[~bad]
     return _Slivers(faces, cross, n_in + split - len(faces), merged, split)
 
@@ -361,64 +400,76 @@ def _clean_object(o: RawObject, like: _Cleaned | None = None, copied: bool = Fal
     scaled unevenly can have slivers the original has not). ``copied``: other objects repeat
     this one's faces (keep the welded faces to recognise them)."""
     r = CleanReport()
-    f = o.faces
-    used = np.flatnonzero(np.bincount(f.reshape(-1), minlength=len(o.vertices)))
-    r.unreferenced_dropped = len(o.vertices) - len(used)
-    if r.unreferenced_dropped:
-        remap = np.full(len(o.vertices), -1, np.int64)
-        remap[used] = np.arange(len(used))
-        v, f = o.vertices[used], remap[f]
-        del remap
-    else:
-        v, f = o.vertices, f.astype(np.int64, copy=False)
-    del used
-    lo, diagonal = _box(v)
-    v, f, r.welded = _weld(v, f, lo, diagonal)
+    k = _kernels(o.vertices, o.faces)
+    v, f = _referenced(o.vertices, o.faces, k)
+    r.unreferenced_dropped = len(o.vertices) - len(v)
+    lo, diagonal = _box(v, k)
+    v, f, r.welded = _weld(v, f, lo, diagonal, k)
     if like is not None and like.welded is not None and not like.report.faces_reoriented \
             and len(v) == (len(like.vertices) if like.kept is None else len(like.kept)) \
             and np.array_equal(f, like.welded):
         kept_v = v if like.kept is None else v[like.kept]
-        cross, bad = _shape(kept_v, like.faces, POINT_RELATIVE * diagonal)
+        cross, bad = _shape(kept_v, like.faces, POINT_RELATIVE * diagonal, k)
         if not bad.any():
             return _Cleaned(kept_v, like.faces, replace(like.report), like.table, cross, None, flipped=like.flipped)
     welded, welded_count = (f if copied else None), len(v)
-    ok = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])
-    r.degenerate_dropped = int((~ok).sum())
-    f = _distinct(f[ok] if r.degenerate_dropped else f, len(v), r)
-    del ok
-    s = _remove_slivers(v, f, diagonal)
+    if k is not None and not k.count_degenerate(f):
+        f = _distinct(f, len(v), r, k)
+    else:
+        ok = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])
+        r.degenerate_dropped = int((~ok).sum())
+        f = _distinct(f[ok] if r.degenerate_dropped else f, len(v), r, k)
+        del ok
+    s = _remove_slivers(v, f, diagonal, k)
     f, cross = s.faces, s.cross
     r.near_degenerate_dropped, r.sliver_vertices_merged, r.t_junctions_split = s.dropped, s.merged, s.split
     del s
     if r.sliver_vertices_merged:  # merging can make faces that were apart the same
-        first = _distinct_faces(f, len(v))
+        first = _distinct_faces(f, len(v), k)
         r.duplicate_faces_dropped += len(f) - len(first)
         f, cross = f[first], cross[first]
     kept = None
     if r.degenerate_dropped or r.near_degenerate_dropped:
-        v, f, kept = _drop_unused(v, f)
+        v, f, kept = _drop_unused(v, f, k)
         r.unreferenced_dropped += welded_count - len(v) - r.sliver_vertices_merged  # left without faces
     table = edge_table(f, len(v))        # shared by orientation and every later edge stage
-    flipped = winding_flipped(f, table.halves)
-    f, r.faces_reoriented = orient_faces(v, f, table, flipped)
+    flipped = _winding_flipped(f, table.halves, k)
+    f, r.faces_reoriented = orient_faces(v, f, table, flipped, k)
     if r.faces_reoriented:
         table = edge_table(f, len(v))
-        flipped = winding_flipped(f, table.halves)
-        cross = face_cross(v, f)
+        flipped = _winding_flipped(f, table.halves, k)
+        cross = face_cross(v, f) if k is None else k.shape(v, f, SLIVER_RATIO, 0.0)[0]
     return _Cleaned(v, f, r, table, cross, welded, kept, flipped)
 
 
-def _distinct(f: np.ndarray, n_vertices: int, r: CleanReport) -> np.ndarray:
+def _referenced(vertices: np.ndarray, faces: np.ndarray, k=None) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (V', 3) some face uses and the (F, 3) int64 faces renumbered to them (the
+    faces as they are when every vertex is used)."""
+    got = None if k is None else k.drop_unreferenced(vertices, faces)
+    if got is not None:
+        return got[0], got[1]
+    used = np.flatnonzero(np.bincount(faces.reshape(-1), minlength=len(vertices)))
+    if len(used) == len(vertices):
+        return vertices, faces.astype(np.int64, copy=False)
+    remap = np.full(len(vertices), -1, np.int64)
+    remap[used] = np.arange(len(used))
+    return vertices[used], remap[faces]
+
+
+def _distinct(f: np.ndarray, n_vertices: int, r: CleanReport, k=None) -> np.ndarray:
     """Faces (F, 3) without repeats of the same three vertices (counted in ``r``)."""
     if not len(f):
         return f
-    first = _distinct_faces(f, n_vertices)
+    first = _distinct_faces(f, n_vertices, k)
     r.duplicate_faces_dropped += len(f) - len(first)
     return f[first] if len(first) < len(f) else f
 
 
-def _drop_unused(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+def _drop_unused(v: np.ndarray, f: np.ndarray, k=None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Vertices (V', 3) some face uses, faces renumbered, and (V,) which were kept (None: all)."""
+    got = None if k is None else k.drop_unreferenced(v, f)
+    if got is not None:
+        return got
     used = np.bincount(f.reshape(-1), minlength=len(v)) > 0
     if used.all():
         return v, f, None

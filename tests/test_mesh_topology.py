@@ -84,7 +84,13 @@ def test_splice_is_delete_then_insert(monkeypatch, blocks):
         assert np.array_equal(topology.splice(src, drop, at, rows), want)
 
 
-def test_carried_table_matches_a_rebuild_for_any_kept_faces():
+@pytest.fixture(params=["numpy", "compiled"])
+def jit_mode(request, monkeypatch):
+    """The numpy code and the compiled kernels (nprcli/kernels/topology)."""
+    monkeypatch.setenv("NPR_JIT", "0" if request.param == "numpy" else "1")
+
+
+def test_carried_table_matches_a_rebuild_for_any_kept_faces(jit_mode):
     """Random kept faces and random new faces on old and new vertices."""
     rng = np.random.default_rng(7)
     for trial in range(300):
@@ -118,7 +124,7 @@ TOPOLOGY = ("edges", "face_edges", "edge_face_count", "edge_halfedges", "edge_fa
 
 
 @pytest.mark.parametrize("name", list(MESHES))
-def test_refined_topology_equals_a_rebuild(name):
+def test_refined_topology_equals_a_rebuild(name, jit_mode):
     mesh = MESHES[name]()
     cam = orbit_camera(mesh.vertices, 800, 800, view=(30.0, 20.0))
     tol = 0.02 if name == "cube" else 0.05

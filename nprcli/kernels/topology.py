@@ -229,3 +229,71 @@ def vertex_sums(vertices, faces):
         for c in range(3):
             out[v, c] = 0.0 + part[0, v, c] + part[1, v, c] + part[2, v, c]
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def kept_near(faces, nk, at):
+    """Ascending ids f < nk of faces with two corners where ``at`` (V,) is set
+    (``refined_edge_table``'s kept faces to tally again)."""
+    n = 0
+    for f in range(nk):
+        m0, m1, m2 = at[faces[f, 0]], at[faces[f, 1]], at[faces[f, 2]]
+        if (m0 and m1) or (m2 and (m0 or m1)):
+            n += 1
+    out = np.empty(n, np.int64)
+    n = 0
+    for f in range(nk):
+        m0, m1, m2 = at[faces[f, 0]], at[faces[f, 1]], at[faces[f, 2]]
+        if (m0 and m1) or (m2 and (m0 or m1)):
+            out[n] = f
+            n += 1
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def edge_map(n_edges, insert_at, dropped):
+    """(E,) new id of each parent edge: i + (local edges inserted at or below i) - (dropped
+    edges below i), -1 for the dropped. insert_at (L,) and dropped (D,) ascending."""
+    out = np.empty(n_edges, np.int64)
+    a = d = 0
+    for i in range(n_edges):
+        while a < insert_at.shape[0] and insert_at[a] <= i:
+            a += 1
+        while d < dropped.shape[0] and dropped[d] < i:
+            d += 1
+        out[i] = i + a - d
+    for j in range(dropped.shape[0]):
+        out[dropped[j]] = -1
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def shift_halves(halves, removed):
+    """Renumbers in place the half-edges (>= 0) of kept faces past the removed faces
+    (ascending ids): 3 fewer for each removed face below."""
+    flat = halves.reshape(-1)
+    for i in range(flat.shape[0]):
+        h = flat[i]
+        if h >= 0:
+            f = h // 3
+            lo, hi = 0, removed.shape[0]
+            while lo < hi:  # removed faces below f
+                mid = (lo + hi) // 2
+                if removed[mid] < f:
+                    lo = mid + 1
+                else:
+                    hi = mid
+            flat[i] = h - 3 * lo
+
+
+@numba.njit(cache=True, nogil=True)
+def kept_face_edges(parent_face_edges, removed, edge_map, out):
+    """out[:K] (K, 3) = edge_map of the kept faces' parent edges, the removed faces skipped."""
+    r = j = 0
+    for f in range(parent_face_edges.shape[0]):
+        if r < removed.shape[0] and removed[r] == f:
+            r += 1
+            continue
+        for k in range(3):
+            out[j, k] = edge_map[parent_face_edges[f, k]]
+        j += 1

@@ -249,9 +249,14 @@ def refined_edge_table(parent: EdgeTable, parent_faces: np.ndarray, keep: np.nda
     at = np.zeros(n_vertices, bool)
     at[parent_faces[removed].reshape(-1)] = True
     at[faces[nk:].reshape(-1)] = True
+    from nprcli import jit
+    k = jit.kernels("topology", len(faces))
     # the half-edges to tally again: of kept faces with two marked corners, and of new faces
-    m0, m1, m2 = (at[faces[:nk, k]] for k in range(3))
-    near = np.flatnonzero((m0 & m1) | (m2 & (m0 | m1)))
+    if k is not None:
+        near = k.kept_near(faces, nk, at)
+    else:
+        m0, m1, m2 = (at[faces[:nk, j]] for j in range(3))
+        near = np.flatnonzero((m0 & m1) | (m2 & (m0 | m1)))
     rows = np.concatenate([near, np.arange(nk, len(faces))])
     a = faces[rows]
     b = np.roll(a, -1, axis=1)
@@ -275,12 +280,15 @@ def refined_edge_table(parent: EdgeTable, parent_faces: np.ndarray, keep: np.nda
     insert_at = _rows_below(pe, l_edges)                   # parent edges below each local one
     local_ids = np.arange(len(lk)) + (insert_at - np.searchsorted(dropped, insert_at))
     # new id of parent edge i = i - (dropped below i) + (local edges below i)
-    shift = np.bincount(insert_at, minlength=len(pe) + 1)
-    shift[dropped + 1] -= 1
-    edge_map = np.cumsum(shift[:-1])
-    del shift
-    edge_map += np.arange(len(pe))
-    edge_map[dropped] = -1                                 # gone, unless made again locally
+    if k is not None:
+        edge_map = k.edge_map(len(pe), insert_at, dropped)
+    else:
+        shift = np.bincount(insert_at, minlength=len(pe) + 1)
+        shift[dropped + 1] -= 1
+        edge_map = np.cumsum(shift[:-1])
+        del shift
+        edge_map += np.arange(len(pe))
+        edge_map[dropped] = -1                             # gone, unless made again locally
     if len(lk) and len(dropped):
         dk = pe[dropped, 0] * n1 + pe[dropped, 1]
         found = np.minimum(np.searchsorted(lk, dk), len(lk) - 1)
@@ -290,7 +298,9 @@ def refined_edge_table(parent: EdgeTable, parent_faces: np.ndarray, keep: np.nda
     counts = splice(parent.counts, dropped, local_ids, l_counts)
     halves = splice(parent.halves.astype(half_dtype(len(faces)), copy=False), dropped, local_ids,
                     np.full_like(l_halves, -1))
-    if len(removed):                                       # carried half-edges: 3 per removed face before theirs
+    if len(removed) and k is not None:
+        k.shift_halves(halves, removed)
+    elif len(removed):                                     # carried half-edges: 3 per removed face before theirs
         shift3 = np.cumsum(~keep)
         shift3 *= 3
         unset = halves < 0
@@ -298,9 +308,12 @@ def refined_edge_table(parent: EdgeTable, parent_faces: np.ndarray, keep: np.nda
         np.copyto(halves, -1, where=unset)
     halves[local_ids] = l_halves
     face_edges = np.empty((len(faces), 3), np.int64)
-    kept_fe = splice(parent.face_edges, removed)
-    np.take(edge_map, kept_fe, out=face_edges[:nk], mode="clip")
-    del kept_fe
+    if k is not None:
+        k.kept_face_edges(parent.face_edges, removed, edge_map, face_edges)
+    else:
+        kept_fe = splice(parent.face_edges, removed)
+        np.take(edge_map, kept_fe, out=face_edges[:nk], mode="clip")
+        del kept_fe
     new_half = half >= 3 * nk
     face_edges.reshape(-1)[half[new_half]] = local_ids[l_inverse[new_half]]
     return EdgeTable(edges, face_edges, counts, halves), Carried(edge_map, dropped, local_ids)

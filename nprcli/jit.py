@@ -20,9 +20,11 @@ import threading
 from types import ModuleType
 
 MIN_FACES = 200_000
+WARM_FILE_BYTES = 6_000_000  # a model file this big has about MIN_FACES faces or more (OBJ: ~35 bytes a face)
 ENV = "NPR_JIT"
 _lock = threading.Lock()
 _loaded: dict[str, ModuleType | None] = {}
+_warming = False
 used: set[str] = set()   # kernel modules this process has used (``npr render --stats``: jit_kernels)
 
 
@@ -42,16 +44,20 @@ def kernels(name: str, size: int) -> ModuleType | None:
     m = mode()
     if m == "off" or (m == "auto" and size < MIN_FACES):
         return None
+    module = _module(name)
+    if module is not None:
+        used.add(name)
+    return module
+
+
+def _module(name: str) -> ModuleType | None:
     with _lock:
         if name not in _loaded:
             try:
                 _loaded[name] = importlib.import_module(f"nprcli.kernels.{name}")
             except Exception:  # noqa: BLE001  numba missing or not working with this numpy: numpy runs
                 _loaded[name] = None
-        module = _loaded[name]
-    if module is not None:
-        used.add(name)
-    return module
+        return _loaded[name]
 
 
 def available() -> bool:
@@ -61,3 +67,23 @@ def available() -> bool:
     except Exception:  # noqa: BLE001
         return False
     return True
+
+
+def warm_up(file_bytes: int) -> None:
+    """For a model file of ``file_bytes``: when it is big enough to use the kernels, import
+    numba and load its machinery on a second thread while this one reads the file (about
+    0.3 s that would otherwise come before the first kernel)."""
+    global _warming
+    if mode() == "off" or (mode() == "auto" and file_bytes < WARM_FILE_BYTES) or _warming:
+        return
+    _warming = True
+    threading.Thread(target=_warm, name="npr-jit-warm-up", daemon=True).start()
+
+
+def _warm() -> None:
+    import numpy as np
+    k = _module("topology")
+    if k is not None:  # one call loads the machinery every kernel shares
+        k.kept_near(np.zeros((0, 3), np.int64), 0, np.zeros(0, np.bool_))
+        _module("clean")
+        _module("refine")

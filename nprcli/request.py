@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nprcli import __version__
+from nprcli import __version__, jit
 from nprcli.camera import Camera, orbit_camera
 from nprcli.drawing import Drawing, StyledStroke, compose
 from nprcli.errors import NprError, excerpt, shorten
@@ -314,6 +314,8 @@ def load_model(path: str, stats: Stats, mesh: Mesh | None = None, input_format: 
     ``path`` is ``-`` (or ``mesh`` when given), with at least one face."""
     if mesh is None:
         with stats.stage("load"):
+            if path != "-" and os.path.isfile(path):
+                jit.warm_up(os.path.getsize(path))
             mesh = Mesh.from_objects(load_input(path, input_format))
     if len(mesh.faces) == 0:
         r = mesh.report

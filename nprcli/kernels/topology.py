@@ -147,10 +147,11 @@ def corner_groups(flat, h0, h1):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _unit_component(cross, f, k, two_eps):
+def _length_with_area(cross, f, two_eps):
+    """|cross[f]|, or 0 for a face of no more area than ``unit_normal_columns`` normalizes."""
     x, y, z = cross[f, 0], cross[f, 1], cross[f, 2]
     length = math.sqrt(x * x + y * y + z * z)
-    return cross[f, k] / length if length > two_eps else 0.0
+    return length if length > two_eps else 0.0
 
 
 @numba.njit(cache=True, nogil=True)
@@ -169,9 +170,12 @@ def areas_flips_dihedral(cross, flat, halves, counts, eps, areas, flipped, cos):
         flipped[e] = flip
         f0 = h0 // 3
         f1 = h1 // 3 if two else f0
+        l0, l1 = _length_with_area(cross, f0, two_eps), _length_with_area(cross, f1, two_eps)
         c = 0.0
-        for k in range(3):
-            term = _unit_component(cross, f0, k, two_eps) * _unit_component(cross, f1, k, two_eps)
+        for k in range(3):  # unit components as numpy divides them: x / |x|, 0 where no area
+            u0 = cross[f0, k] / l0 if l0 > 0.0 else 0.0
+            u1 = cross[f1, k] / l1 if l1 > 0.0 else 0.0
+            term = u0 * u1
             c = term if k == 0 else c + term
         if flip:
             c = -c

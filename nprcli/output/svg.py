@@ -10,6 +10,7 @@ varies are filled outline paths from :mod:`nprcli.outline`.  Textured marks (a l
 from __future__ import annotations
 
 import base64
+import re
 import struct
 import zlib
 from html import escape  # xml.sax.saxutils would pull in urllib (15 ms of start-up)
@@ -25,8 +26,20 @@ def _hex(color) -> str:
     return f"#{r:02x}{g:02x}{b:02x}"
 
 
+_ZEROS = re.compile(r"\.00(?=[ ,]|$)")               # "2.00" -> "2"
+_ZERO = re.compile(r"(\.\d)0(?=[ ,]|$)")            # "1.50" -> "1.5"
+_MINUS_ZERO = re.compile(r"(?<![^ ,])-0(?=[ ,]|$)")             # "-0" (from -0.004) -> "0"
+
+
 def _points(xy: np.ndarray) -> str:
-    return " ".join(f"{fmt_num(x)},{fmt_num(y)}" for x, y in xy)
+    """'x,y x,y ...' with ``fmt_num``'s text for every number (2 decimals, no trailing zeros,
+    never -0), made by one %-format of the whole array: the same text, several times faster."""
+    if not len(xy):
+        return ""
+    if not np.isfinite(xy).all():
+        return " ".join(f"{fmt_num(x)},{fmt_num(y)}" for x, y in xy)   # fmt_num says what is wrong
+    text = ("%.2f,%.2f " * len(xy))[:-1] % tuple(np.asarray(xy, np.float64).ravel().tolist())
+    return _MINUS_ZERO.sub("0", _ZERO.sub(r"\1", _ZEROS.sub("", text)))
 
 
 def _uniform(w: np.ndarray) -> bool:

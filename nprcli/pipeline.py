@@ -425,11 +425,15 @@ class Pipeline:
 
         from nprcli.visibility.raycast import RayCaster
         _ = surface.bounds, surface.diagonal, surface.face_areas   # made here, not raced for
-        if self.last_view:  # the segments exist: later stages rarely ask for the topology (remade if so)
-            self.stats.count("mesh_cache_bytes_released", surface.release_caches())
         pool = ThreadPoolExecutor(max_workers=1)
         self.__dict__["_caster_build"] = pool.submit(RayCaster, surface)
         pool.shutdown(wait=False)
+
+    def _release_surface_caches(self) -> None:
+        """Once the segments exist, later stages of a last view rarely ask for the surface's
+        topology (remade if they do): let it go before the BVH's build peaks (big surfaces)."""
+        if self.last_view and "_caster_build" in self.__dict__:
+            self.stats.count("mesh_cache_bytes_released", self.surface.release_caches())
 
     @stage
     def gbuffer(self):
@@ -449,9 +453,12 @@ class Pipeline:
         are not at exact events (near cusps), which moves segment boundaries."""
         if self.features.visibility in ("zbuffer", "appel"):
             return self._fast_visibility()
-        _ = self.segments   # first: the intersection search's arrays and a BVH build never overlap
+        if self.needs_intersections:
+            _ = self.segments   # first: the intersection search's arrays and a BVH build never overlap
         self._start_caster_build()
-        _ = self.elementary   # chains, projection and the 2D split meanwhile
+        _ = self.segments     # the contours, chains, projection and the 2D split meanwhile
+        self._release_surface_caches()
+        _ = self.elementary
         caster = self.ray_caster
         before = caster.rays_cast
         cap = None if self.features.hidden_needed else 1  # visible or not is all that is drawn

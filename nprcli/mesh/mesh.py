@@ -306,8 +306,9 @@ class Mesh:
     def normals_of(self, faces: np.ndarray) -> np.ndarray:
         """(K, 3) unit normals of the given faces (the same bits as ``face_normals[faces]``),
         without making every face's when they are not made yet."""
-        if "face_normals" in self.__dict__:
-            return self.face_normals[faces]
+        made = self.__dict__.get("face_normals")   # one look: another thread may release it
+        if made is not None:
+            return made[faces]
         return unit_normals(face_cross(self.vertices, self.faces[faces]), self.area_epsilon)
 
     @cached_property

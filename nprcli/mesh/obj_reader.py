@@ -14,11 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
+from nprcli import jit
 from nprcli.errors import NprError
 
 SPACE, TAB, CR, LF, SLASH = 32, 9, 13, 10, 47
 _CONTINUATION = re.compile(rb"\\[ \t]*(\r?\n|\Z)")
 RUNS_MAX = 20_000  # blocks of consecutive selected lines cut out one by one, up to this many
+BYTES_PER_FACE = 35  # about, in an exported OBJ: the size that decides for the compiled reader
 
 
 class _Lines:
@@ -134,6 +136,10 @@ def read_obj(p: Path, labels: dict | None = None):
     ``labels``, when given, is filled with the ``usemtl`` and ``g`` statements:
     {"material": [(polygons before it, name)], "group": [...]}."""
     raw = _join_continuations(p.read_bytes())
+    k = jit.kernels("obj", len(raw) // BYTES_PER_FACE)
+    fast = _read_compiled(k, raw, labels) if k is not None else None
+    if fast is not None:
+        return fast
     lines = _Lines(raw)
     if (lines.b >= 128).any():
         raw.decode("utf-8")  # not text: UnicodeDecodeError, reported by the caller
@@ -165,3 +171,41 @@ def read_obj(p: Path, labels: dict | None = None):
             labels[kind] = [(int(faces_before[k]), lines.text_of(int(k))[skip:].strip())
                             for k in np.flatnonzero(rows)]
     return np.ascontiguousarray(vertices), idx, fcount, breaks
+
+
+def _read_compiled(k, raw: bytes, labels: dict | None):
+    """``read_obj``'s result from the compiled parser (``nprcli/kernels/obj``), or None when
+    the file has anything it does not handle (the numpy path then reads it and says what is
+    wrong): non-ASCII bytes, unusual numbers, a line of fewer than 3 coordinates, index 0."""
+    b = np.frombuffer(raw, np.uint8)
+    vl, vt, fl, ft, sp, ok = k.count(b)
+    if not ok:
+        return None
+    v, vcount, idx, fcount, special, slow, ok = k.parse(b, vl, vt, fl, ft, sp)
+    if not ok or (len(vcount) and vcount.min() < 3):
+        return None
+    for at, s, e in slow.tolist():
+        v[at] = float(raw[s:e])
+    if len(vcount) and (vcount == vcount[0]).all():
+        vertices = v.reshape(len(vcount), -1)[:, :3]
+    else:
+        first = np.cumsum(vcount) - vcount
+        vertices = np.stack([v[first], v[first + 1], v[first + 2]], axis=1) if len(vcount) else np.zeros((0, 3))
+    statements = []
+    for s, e, before in special.tolist():
+        text = raw[s:e].replace(b"\t", b" ").replace(b"\r", b" ")
+        statements.append((text, before))
+    breaks = [(before, _text(t)[2:].strip()) for t, before in statements if _starts(t, b"o")]
+    if labels is not None:
+        labels["material"] = [(before, _text(t)[7:].strip()) for t, before in statements if t.startswith(b"usemtl ")]
+        labels["group"] = [(before, _text(t)[2:].strip()) for t, before in statements if _starts(t, b"g")]
+    return np.ascontiguousarray(vertices), idx, fcount, breaks
+
+
+def _starts(text: bytes, letter: bytes) -> bool:
+    """A statement line of ``letter`` and a space (``_Lines.kind``)."""
+    return len(text) >= 2 and text[:1] == letter and text[1:2] == b" "
+
+
+def _text(text: bytes) -> str:
+    return text.decode("utf-8", "replace").strip()

@@ -167,3 +167,18 @@ def test_corner_normals_same(monkeypatch, model, angle):
         cn = m.corner_normals(split)
         return cn.table, cn.label, cn.vertex
     assert_same(*both(monkeypatch, run))
+
+
+@pytest.mark.parametrize("ortho", [False, True])
+def test_contour_faces_and_segments_same(monkeypatch, ortho):
+    from nprcli.lines.features import contour_segments, corner_view_dot
+    mesh, cn, _, camera = bunny_view(0.1, ortho)
+
+    def run():
+        mesh.view_memo.corner_view_dot = None
+        d = corner_view_dot(mesh, cn, camera)
+        seg = contour_segments(mesh, cn, camera)
+        return d.changing(), seg.p, seg.normal, seg.face, seg.keys, seg.front
+    a, b = both(monkeypatch, run)
+    assert len(a[0]) > 100
+    assert_same(a, b)

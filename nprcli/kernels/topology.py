@@ -301,3 +301,24 @@ def kept_face_edges(parent_face_edges, removed, edge_map, out):
         for k in range(3):
             out[j, k] = edge_map[parent_face_edges[f, k]]
         j += 1
+
+
+@numba.njit(cache=True, nogil=True)
+def sign_changes(values, label):
+    """Ascending ids of the faces whose corners' values[label] (label (F, 3) into values (G,))
+    are not all >= 0 or all < 0 (``CornerViewDots.changing``)."""
+    nf = label.shape[0]
+    hit = np.zeros(nf, np.bool_)
+    n = 0
+    for f in range(nf):
+        a = values[label[f, 0]] >= 0
+        if a != (values[label[f, 1]] >= 0) or a != (values[label[f, 2]] >= 0):
+            hit[f] = True
+            n += 1
+    out = np.empty(n, np.int64)
+    n = 0
+    for f in range(nf):
+        if hit[f]:
+            out[n] = f
+            n += 1
+    return out

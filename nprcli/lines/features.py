@@ -89,6 +89,21 @@ class CornerViewDots:
             self._side = self.values >= 0 if self.label is None else (self.values >= 0)[self.label]
         return self._side
 
+    def side_of(self, faces: np.ndarray) -> np.ndarray:
+        """(K, 3) ``side`` of the given faces (without the whole array when not made)."""
+        if self._side is not None or self.label is None:
+            return self.side[faces]
+        return self.values[self.label[faces]] >= 0
+
+    def changing(self) -> np.ndarray:
+        """(K,) ascending ids of the faces whose corner signs differ (the contour's faces)."""
+        from nprcli import jit
+        k = jit.kernels("topology", len(self.values) if self.label is None else len(self.label))
+        if k is not None and self.label is not None and self._side is None:
+            return k.sign_changes(self.values, self.label)
+        s = self.side
+        return np.flatnonzero((s[:, 0] != s[:, 1]) | (s[:, 1] != s[:, 2]))
+
 
 def corner_view_dot(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> CornerViewDots:
     """d = n·(C − x) at every face corner (perspective) or n·v (orthographic).
@@ -140,11 +155,10 @@ def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> 
     """
     f = mesh.faces
     d = corner_view_dot(mesh, corner_normals, camera)
-    s = d.side                                              # (F, 3)
-    faces = np.flatnonzero((s[:, 0] != s[:, 1]) | (s[:, 1] != s[:, 2]))
+    faces = d.changing()
     if len(faces) == 0:
         return Segments.empty()
-    sf = s[faces]
+    sf = d.side_of(faces)                                   # (K, 3)
     ch = sf != np.roll(sf, -1, axis=1)                      # edge k = (corner k, corner k+1)
     x = mesh.vertices[f[faces]]                             # (K, 3, 3): only where needed
     rows = np.arange(len(faces))

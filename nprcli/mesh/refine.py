@@ -68,8 +68,9 @@ def pn_edge_midpoint(p0, p1, n0, n1):
 def contour_faces(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> np.ndarray:
     """(F,) bool: faces whose corner signs of d = n·(C − x) differ."""
     from nprcli.lines.features import corner_view_dot
-    s = corner_view_dot(mesh, corner_normals, camera).side
-    return (s[:, 0] != s[:, 1]) | (s[:, 1] != s[:, 2])
+    out = np.zeros(len(mesh.faces), bool)
+    out[corner_view_dot(mesh, corner_normals, camera).changing()] = True
+    return out
 
 
 def edge_error_px(mesh: Mesh, corner_normals: np.ndarray, camera: Camera, faces=None) -> np.ndarray:

@@ -38,11 +38,12 @@ def mode() -> str:
     return "auto"
 
 
-def kernels(name: str, size: int) -> ModuleType | None:
-    """The kernel module ``nprcli.kernels.<name>`` for work on ``size`` faces (or half-edges
-    / 3), or None when the numpy code should run: too small, ``NPR_JIT=0``, or no numba."""
+def kernels(name: str, size: int, minimum: int = MIN_FACES) -> ModuleType | None:
+    """The kernel module ``nprcli.kernels.<name>`` for work on ``size`` faces (or other items,
+    with their own ``minimum``), or None when the numpy code should run: too small,
+    ``NPR_JIT=0``, or no numba."""
     m = mode()
-    if m == "off" or (m == "auto" and size < MIN_FACES):
+    if m == "off" or (m == "auto" and size < minimum):
         return None
     module = _module(name)
     if module is not None:

@@ -182,3 +182,22 @@ def test_contour_faces_and_segments_same(monkeypatch, ortho):
     a, b = both(monkeypatch, run)
     assert len(a[0]) > 100
     assert_same(a, b)
+
+
+@pytest.mark.parametrize("model", ["stanford-bunny.obj", "fandisk.obj", "truck.obj"])
+def test_chains_same(monkeypatch, model):
+    """Chains of contours and edge features: open, closed, junctions; the same polylines."""
+    from nprcli import load
+    from nprcli.camera import orbit_camera
+    from nprcli.lines.chains import chain_segments
+    from nprcli.pipeline import Features, Pipeline
+    mesh = load(MODELS / model)
+    pipe = Pipeline(mesh, orbit_camera(mesh.vertices, 600, 600), Features(refine_tolerance=0))
+    seg = pipe.segments
+
+    def run():
+        pl = chain_segments(seg)
+        return pl.points, pl.normals, pl.offsets, pl.piece_seg, pl.closed, pl.kind
+    a, b = both(monkeypatch, run)
+    assert len(a[2]) > 3 and a[4].any() == b[4].any()
+    assert_same(a, b)

@@ -35,6 +35,8 @@ class Polylines:
         return self.offsets - np.arange(len(self.offsets))
 
 
+CHAIN_JIT_SEGMENTS = 20_000  # from here the chains are walked by the compiled kernel
+
 def edge_chains(edges: np.ndarray) -> np.ndarray:
     """(K,) chain label of each edge (K, 2): edges joined through vertices shared by exactly two
     of them (a junction of three or more ends every chain there). Vectorized hook-and-jump."""
@@ -87,44 +89,12 @@ def chain_segments(seg: Segments) -> Polylines:
     ja, jb = _junction_pairs(seg, order, gid, counts, new_group)
     partner[ja], partner[jb] = jb, ja
 
-    visited = np.zeros(n, bool)
-    chain_segs: list[list[int]] = []
-    chain_flip: list[list[bool]] = []
-    closed: list[bool] = []
-    partner_l = partner.tolist()
-
-    def walk(start_inc: int) -> None:
-        segs, flips = [], []
-        inc = start_inc
-        is_closed = False
-        while True:
-            s = inc >> 1
-            visited[s] = True
-            segs.append(s)
-            flips.append(bool(inc & 1))
-            nxt = partner_l[inc ^ 1]
-            if nxt < 0:
-                break
-            if visited[nxt >> 1]:
-                is_closed = nxt == start_inc
-                break
-            inc = nxt
-        chain_segs.append(segs)
-        chain_flip.append(flips)
-        closed.append(is_closed)
-
-    ends = np.flatnonzero(partner < 0)
-    for inc in ends.tolist():
-        if not visited[inc >> 1]:
-            walk(inc)
-    for s in np.flatnonzero(~visited).tolist():
-        if not visited[s]:
-            walk(2 * s)
-
-    lengths = np.array([len(c) for c in chain_segs])
-    seg_order = np.fromiter((s for c in chain_segs for s in c), np.int64, int(lengths.sum()))
-    flip = np.fromiter((f for c in chain_flip for f in c), bool, int(lengths.sum()))
-    closed = np.array(closed, bool)
+    from nprcli import jit
+    k = jit.kernels("chains", n, minimum=CHAIN_JIT_SEGMENTS)
+    if k is not None:
+        seg_order, flip, lengths, closed = k.walk_chains(partner, n)
+    else:
+        seg_order, flip, lengths, closed = _walk(partner, n)
     seg_order, flip = _canonical_loop_starts(seg, seg_order, flip, lengths, closed)
     p0 = np.where(flip[:, None], seg.p[seg_order, 1], seg.p[seg_order, 0])
     p1 = np.where(flip[:, None], seg.p[seg_order, 0], seg.p[seg_order, 1])
@@ -307,3 +277,47 @@ def view_planes(camera, diagonal: float, guard: float = 2.0) -> np.ndarray:
             nrm = tan * fwd - sgn * axis       # tan*z - sgn*x >= 0
             rows.append(np.r_[nrm, -(nrm @ camera.eye)])
     return np.array(rows)
+
+
+def _walk(partner: np.ndarray, n: int):
+    """(segments in chain order (n,), flipped (n,), chain lengths (C,), closed (C,)) of the
+    chains through ``partner`` (2n,): from free ends in ascending order, then the loops."""
+    visited = np.zeros(n, bool)
+    chain_segs: list[list[int]] = []
+    chain_flip: list[list[bool]] = []
+    closed: list[bool] = []
+    partner_l = partner.tolist()
+
+    def walk(start_inc: int) -> None:
+        segs, flips = [], []
+        inc = start_inc
+        is_closed = False
+        while True:
+            s = inc >> 1
+            visited[s] = True
+            segs.append(s)
+            flips.append(bool(inc & 1))
+            nxt = partner_l[inc ^ 1]
+            if nxt < 0:
+                break
+            if visited[nxt >> 1]:
+                is_closed = nxt == start_inc
+                break
+            inc = nxt
+        chain_segs.append(segs)
+        chain_flip.append(flips)
+        closed.append(is_closed)
+
+    ends = np.flatnonzero(partner < 0)
+    for inc in ends.tolist():
+        if not visited[inc >> 1]:
+            walk(inc)
+    for s in np.flatnonzero(~visited).tolist():
+        if not visited[s]:
+            walk(2 * s)
+
+    lengths = np.array([len(c) for c in chain_segs])
+    seg_order = np.fromiter((s for c in chain_segs for s in c), np.int64, int(lengths.sum()))
+    flip = np.fromiter((f for c in chain_flip for f in c), bool, int(lengths.sum()))
+    closed = np.array(closed, bool)
+    return seg_order, flip, lengths, closed

@@ -12,9 +12,15 @@ sweep over x, with no sort per cell). A pair is kept in one cell only: the one h
 corner of the two boxes' overlap, known from a 3-bit mask per (box, cell) entry (bit c: the
 cell is the box's first along axis c): the pair's cell holds it when the masks OR to 7. Pairs
 come in chunks of about PAIR_CHUNK, never all at once.
+
+With the intersections kernels (``nprcli.jit``; big meshes) the entries are made and walked
+compiled, and the pairs come out tested already: boxes that meet, faces sharing no vertex
+(``_kernel_steps``).
 """
 
 from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -22,6 +28,7 @@ CELL_BITS = 16     # cell coordinates an axis (level 0 has under 2 ** CELL_BITS 
 X_BITS = 63 - 3 * CELL_BITS - 1   # the quantized low x inside a cell, below the cell key
 _TOP = (1 << X_BITS) - 1
 PAIR_CHUNK = 1 << 18    # candidate pairs handed on at a time (two chunks are tested while the next is found)
+TESTED_CHUNK = 1 << 16  # the same, tested already by the kernels (small: the search ends when the last is tested)
 SWEEP_BLOCK = 1 << 17   # probes walked together (smaller: less memory, as fast: 2.5M faces, -100 MB peak)
 BLOCKS = 32             # neighbourhoods an axis for the levels' smoothing
 SMOOTH_SHARE = 0.75
@@ -226,16 +233,90 @@ def _capped(lo, hi, lev, base, origin, pad):
     return lev
 
 
-def candidate_pairs(lo: np.ndarray, hi: np.ndarray, base: float, origin: np.ndarray, pad: float = 0.0):
+def _numpy_steps(lo, hi, pad, origin):
+    """The steps of a search over boxes lo, hi (3, N) grown by pad, done by numpy: ``grid(ids,
+    cell)``: the sorted entries (key (E + 1,) with a sentinel, rest) of boxes ids at one cell
+    size; ``probes(ids, cell)``: their entries unsorted (key (P,), rest); ``pairs(key, rest,
+    probe_key, probe_rest, same)``: the chunks of pairs of :func:`_pairs`. rest: (owner (E,)
+    int32 box ids, mask, quantized high x)."""
+    def grid(ids, cell):
+        key, owner, mask, qhi = _sorted(*_entries(lo, hi, ids, pad, origin, cell))
+        return key, (ids.astype(np.int32)[owner], mask, qhi)
+
+    def probes(ids, cell):
+        key, owner, mask, qhi = _entries(lo, hi, ids, pad, origin, cell)
+        return key, (ids.astype(np.int32)[owner], mask, qhi)
+
+    def pairs(key, rest, probe_key, probe_rest, same):
+        return _pairs(key, *rest, probe_key, *probe_rest, same)
+    return grid, probes, pairs
+
+
+def _kernel_steps(kern, lo, hi, pad, origin, corners):
+    """:func:`_numpy_steps` done by the intersections kernels ``kern`` (see ``nprcli.jit``):
+    rest is one int64 payload an entry, the probes are sorted too, and ``pairs`` yields only
+    the pairs whose boxes meet and whose faces (corners (3, N) int32 vertex ids) share no
+    vertex, in another order."""
+    lo, hi, origin = np.ascontiguousarray(lo), np.ascontiguousarray(hi), np.ascontiguousarray(origin, np.float64)
+    grown = (lo - pad, hi + pad) if pad else (lo, hi)
+    corners = np.ascontiguousarray(corners, np.int32)
+
+    def grid(ids, cell):
+        key, pay = kern.entries(lo, hi, ids, float(pad), origin, float(cell))
+        order = np.argsort(key)
+        out = np.empty(len(key) + 1, np.int64)
+        np.take(key, order, out=out[:-1])
+        out[-1] = np.iinfo(np.int64).max
+        del key
+        return out, pay[order]
+
+    def probes(ids, cell):   # sorted too: the walk finds each probe's cell from the last one's
+        key, pay = grid(ids, cell)
+        return key[:-1], pay
+
+    def step(state, key, pay, probe_key, probe_pay, same):
+        """One chunk of the walk of probes state[0] .. state[2] (state[1]: the entry it is at),
+        state moved on."""
+        out_i, out_j = np.empty(TESTED_CHUNK, np.int32), np.empty(TESTED_CHUNK, np.int32)
+        n, state[0], state[1] = kern.walk(key, pay, probe_key, probe_pay, same, *grown, corners, *state,
+                                          out_i, out_j)
+        return out_i[:n], out_j[:n]
+
+    def pairs(key, pay, probe_key, probe_pay, same):
+        count = len(probe_key)
+        cut = [0, count] if count < 2 * SWEEP_BLOCK else [0, count // 2, count]
+        states = [[a, -1, b] for a, b in zip(cut[:-1], cut[1:])]
+        if len(states) == 1:   # few probes: no thread
+            while states[0][0] < count:
+                yield step(states[0], key, pay, probe_key, probe_pay, same)
+            return
+        # many: the two halves of the probes walked at once (the kernel lets go of the GIL)
+        with ThreadPoolExecutor(max_workers=len(states)) as pool:
+            while states:
+                found = [pool.submit(step, st, key, pay, probe_key, probe_pay, same) for st in states]
+                for f in found:
+                    i, j = f.result()
+                    if len(i):
+                        yield i, j
+                states = [st for st in states if st[0] < st[2]]
+    return grid, probes, pairs
+
+
+def candidate_pairs(lo: np.ndarray, hi: np.ndarray, base: float, origin: np.ndarray, pad: float = 0.0,
+                    corners: np.ndarray | None = None, kern=None):
     """Yield chunks (i, j) of box indices (each unordered pair once, i != j) sharing the grid
     cell that holds the low corner of their overlap: every pair of boxes (lo, hi (3, N), one
     row an axis), grown by ``pad``, that overlap, and some that do not (the caller tests the
     boxes).
 
     ``base``: level-0 cell size, at least :func:`min_base`; ``origin`` (3,): a cell or more
-    below every box."""
+    below every box. With ``kern`` (the intersections kernels, see ``nprcli.jit``) and
+    ``corners`` (3, N), the vertex ids of each box's face: only the pairs whose boxes overlap
+    and whose faces share no vertex, in another order."""
     if lo.shape[1] < 2:
         return
+    grid, probes, pairs = _numpy_steps(lo, hi, pad, origin) if kern is None else \
+        _kernel_steps(kern, lo, hi, pad, origin, corners)
     lev = box_levels(lo, hi, base, pad)
     lev = _capped(lo, hi, _smoothed(lo, lev, origin, float((hi.max(axis=1) - origin).max())), base, origin, pad)
     order = np.argsort(lev, kind="stable")
@@ -246,28 +327,30 @@ def candidate_pairs(lo: np.ndarray, hi: np.ndarray, base: float, origin: np.ndar
         if len(here) == 0:
             continue
         cell = base * 2.0 ** m
-        key, owner, mask, qhi = _sorted(*_entries(lo, hi, here, pad, origin, cell))
-        owner = here.astype(np.int32)[owner]
-        yield from _pairs(key, owner, mask, qhi, key[:-1], owner, mask, qhi, True)
+        key, rest = grid(here, cell)
+        yield from pairs(key, rest, key[:-1], rest, True)
         finer = order[:bounds[m]]
         if len(finer) == 0:
-            del key, owner, mask, qhi   # before the next level's entries are made
+            del key, rest   # before the next level's entries are made
             continue
         if 8 * len(here) < len(finer):   # few coarse boxes: only the finer ones near them
             a = [np.floor((lo[c][finer] - pad - origin[c]) / cell).astype(np.int64) for c in range(3)]
             packed = (a[0] << (2 * CELL_BITS)) | (a[1] << CELL_BITS) | a[2]
             finer = finer[_occupied_near(key, packed)]
-        fk, fo, fm, fq = _entries(lo, hi, finer, pad, origin, cell)
-        yield from _pairs(key, owner, mask, qhi, fk, finer.astype(np.int32)[fo], fm, fq, False)
-        del key, owner, mask, qhi, fk, fo, fm, fq
+        yield from pairs(key, rest, *probes(finer, cell), False)
+        del key, rest
 
 
-def cross_candidate_pairs(lo: np.ndarray, hi: np.ndarray, side: np.ndarray, base: float, origin: np.ndarray):
+def cross_candidate_pairs(lo: np.ndarray, hi: np.ndarray, side: np.ndarray, base: float, origin: np.ndarray,
+                          corners: np.ndarray | None = None, kern=None):
     """Like :func:`candidate_pairs`, but only pairs (i, j) with i on side 0 and j on side 1
     (``side`` (N,) bool, True for side 1): each side's boxes of a level are probed by the
-    other side's boxes of that level or finer, so no pair within a side is ever formed."""
+    other side's boxes of that level or finer, so no pair within a side is ever formed.
+    ``corners``, ``kern``: as for candidate_pairs."""
     if lo.shape[1] < 2 or side.all() or not side.any():
         return
+    grid, find_probes, pairs = _numpy_steps(lo, hi, 0.0, origin) if kern is None else \
+        _kernel_steps(kern, lo, hi, 0.0, origin, corners)
     own = box_levels(lo, hi, base)
     lev = _capped(lo, hi, own, base, origin, 0.0)
     for m in range(int(lev.max()) + 1):
@@ -277,12 +360,10 @@ def cross_candidate_pairs(lo: np.ndarray, hi: np.ndarray, side: np.ndarray, base
             probes = np.flatnonzero((lev <= m if s else lev < m) & (side != s))
             if len(here) == 0 or len(probes) == 0:
                 continue
-            key, owner, mask, qhi = _sorted(*_entries(lo, hi, here, 0.0, origin, cell))
-            owner = here.astype(np.int32)[owner]
+            key, rest = grid(here, cell)
             if 8 * len(here) < len(probes):   # few boxes: only the probes near them (and the big ones)
                 a = [np.floor((lo[c][probes] - origin[c]) / cell).astype(np.int64) for c in range(3)]
                 near = _occupied_near(key, (a[0] << (2 * CELL_BITS)) | (a[1] << CELL_BITS) | a[2])
                 probes = probes[near | (own[probes] > m)]
-            pk, po, pm, pq = _entries(lo, hi, probes, 0.0, origin, cell)
-            for i, j in _pairs(key, owner, mask, qhi, pk, probes.astype(np.int32)[po], pm, pq, False):
+            for i, j in pairs(key, rest, *find_probes(probes, cell), False):
                 yield (i, j) if s else (j, i)   # side 0 first

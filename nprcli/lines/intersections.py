@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from nprcli import jit
 from nprcli.lines.broad_phase import candidate_pairs, cross_candidate_pairs, min_base
 from nprcli.lines.features import TYPE_CODE, Segments
 from nprcli.mesh.mesh import Mesh
@@ -131,8 +132,13 @@ def _object_vertex_offsets(mesh: Mesh, offsets: np.ndarray):
     return None
 
 
-def _face_boxes(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
-    """(3, F) lower and upper corners of every face's box, one row an axis."""
+def _face_boxes(mesh: Mesh, kern=None) -> tuple[np.ndarray, np.ndarray]:
+    """(3, F) lower and upper corners of every face's box, one row an axis (by the kernels
+    ``kern`` when given, see ``nprcli.jit``)."""
+    if kern is not None:
+        lo, hi = np.empty((3, len(mesh.faces))), np.empty((3, len(mesh.faces)))
+        kern.face_boxes(np.ascontiguousarray(mesh.vertices, np.float64), np.ascontiguousarray(mesh.faces), lo, hi)
+        return lo, hi
     small = len(mesh.vertices) < 2 ** 31
     ft = np.ascontiguousarray(mesh.faces.T, dtype=np.int32 if small else np.int64)
     lo, hi = np.empty((3, len(mesh.faces))), np.empty((3, len(mesh.faces)))
@@ -253,10 +259,11 @@ def _search_faces(mesh, order, offsets, obj_lo, obj_hi, searched, lo, hi):
     return np.flatnonzero(need), (slice(None) if used.all() else np.flatnonzero(used))
 
 
-def _between_objects(lo, hi, ids, order, offsets, obj_lo, obj_hi, cell, origin, skip):
+def _between_objects(lo, hi, ids, order, offsets, obj_lo, obj_hi, cell, origin, skip, fv, kern):
     """Yield candidate pairs (local indices into ids, faces of different objects) for every
     pair of objects whose boxes overlap, but those with both objects in ``skip`` (n_obj,),
-    from the faces inside that overlap."""
+    from the faces inside that overlap. With ``kern`` (see ``nprcli.jit``), only those whose
+    boxes meet and whose faces (fv (3, K) corners) share no vertex."""
     overlap = np.all((obj_lo[:, None] <= obj_hi[None]) & (obj_lo[None] <= obj_hi[:, None]), axis=2)
     overlap &= ~(skip[:, None] & skip[None, :])
     local = np.full(len(order), -1)
@@ -273,24 +280,29 @@ def _between_objects(lo, hi, ids, order, offsets, obj_lo, obj_hi, cell, origin, 
             sides.append(r[inside])
         sel = np.concatenate(sides)
         side = np.arange(len(sel)) >= len(sides[0])
-        for i, j in cross_candidate_pairs(lo[:, sel], hi[:, sel], side, cell, origin):
+        corners = fv[:, sel] if kern is not None else None
+        for i, j in cross_candidate_pairs(lo[:, sel], hi[:, sel], side, cell, origin, corners, kern):
             yield sel[i], sel[j]
 
 
-def _candidates(lo, hi, lo_pad, hi_pad, ids, local_obj, searched, order, offsets, obj_lo, obj_hi, cell, origin):
+def _candidates(lo, hi, lo_pad, hi_pad, ids, local_obj, searched, order, offsets, obj_lo, obj_hi, cell, origin,
+                fv, kern):
     """Yield candidate pairs (local indices into ids): inside and between the searched objects
     from one grid of their faces (boxes grown by the pad), and between any other two objects
-    from the faces inside their boxes' overlap."""
+    from the faces inside their boxes' overlap. With ``kern`` (see ``nprcli.jit``), only those
+    whose boxes (grown by the pad inside searched objects) meet and whose faces (fv (3, K)
+    corners) share no vertex."""
     if searched.any():
         mine = searched[local_obj]
         if mine.all():
-            yield from candidate_pairs(lo_pad, hi_pad, cell, origin)
+            yield from candidate_pairs(lo_pad, hi_pad, cell, origin, corners=fv, kern=kern)
         else:
             sub = np.flatnonzero(mine)
-            for i, j in candidate_pairs(lo_pad[:, sub], hi_pad[:, sub], cell, origin):
+            corners = fv[:, sub] if kern is not None else None
+            for i, j in candidate_pairs(lo_pad[:, sub], hi_pad[:, sub], cell, origin, corners=corners, kern=kern):
                 yield sub[i], sub[j]
     if lo is not None:
-        yield from _between_objects(lo, hi, ids, order, offsets, obj_lo, obj_hi, cell, origin, searched)
+        yield from _between_objects(lo, hi, ids, order, offsets, obj_lo, obj_hi, cell, origin, searched, fv, kern)
 
 
 def _overlapped(work, chunks, ahead: int = 2):
@@ -350,7 +362,8 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
     fo = mesh.face_object
     order, offsets, present, grouped = _object_faces(mesh)
     vert_off = _object_vertex_offsets(mesh, offsets) if grouped else None
-    lo, hi = _face_boxes(mesh)
+    kern = jit.kernels("intersections", len(fo))
+    lo, hi = _face_boxes(mesh, kern)
     obj_lo, obj_hi = _object_bounds(mesh, order, offsets, present, lo, hi)
     copy_of = _find_copies(mesh, order, offsets, present, vert_off) if within_objects and len(present) > 1 \
         else list(range(n_obj))
@@ -373,6 +386,10 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
         lo, hi = lo[:, ids], hi[:, ids]   # local: column r is face ids[r]
     faces = mesh.faces
     fv = np.ascontiguousarray(faces[ids].T.astype(np.int32 if len(mesh.vertices) < 2 ** 31 else np.int64))
+    if fv.dtype != np.int32:   # the kernels' walk takes int32 corners
+        kern = None
+    # the kernels' first step of the exact test repeats numpy's float64 operations
+    vertices = mesh.vertices if kern is not None and mesh.vertices.dtype == np.float64 else None
     local_obj = fo[ids]
     position = None
     if has_copy.any():   # each face's index among its object's faces
@@ -399,14 +416,15 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
 
     def narrow(i, j):
         """The exact test of one chunk of candidates: (p, keys, fa, fb) and its unsafe pairs."""
-        # the grid pairs boxes whose x ranges meet: a y test first drops most of the others
-        # (every test below implies it), then neighbours, most of what is left on a surface
-        bl, bh = (lo_pad, hi_pad) if lo_pad is not None else (lo, hi)
-        keep = bl[1][i] <= bh[1][j]
-        keep &= bl[1][j] <= bh[1][i]
-        i, j = i[keep], j[keep]
-        keep = ~_share_vertex(fv, i, j)
-        i, j = i[keep], j[keep]
+        if kern is None:   # the kernels' walk has dropped the pairs these drop, and of one object those apart
+            # the grid pairs boxes whose x ranges meet: a y test first drops most of the others
+            # (every test below implies it), then neighbours, most of what is left on a surface
+            bl, bh = (lo_pad, hi_pad) if lo_pad is not None else (lo, hi)
+            keep = bl[1][i] <= bh[1][j]
+            keep &= bl[1][j] <= bh[1][i]
+            i, j = i[keep], j[keep]
+            keep = ~_share_vertex(fv, i, j)
+            i, j = i[keep], j[keep]
         if n_obj > 1:
             oi = local_obj[i]
             same = oi == local_obj[j]
@@ -418,11 +436,17 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
             i, j, same = i[keep], j[keep], same[keep]
         else:
             same = True
-            keep = _boxes_meet(lo_pad, hi_pad, i, j)
-            i, j = i[keep], j[keep]
+            if kern is None:
+                keep = _boxes_meet(lo_pad, hi_pad, i, j)
+                i, j = i[keep], j[keep]
         fi, fj = (i.astype(np.int64), j.astype(np.int64)) if whole else (ids[i], ids[j])
         fi, fj = np.minimum(fi, fj), np.maximum(fi, fj)
-        out = triangle_pairs_segments(mesh, fi, fj)
+        if vertices is None:
+            out = triangle_pairs_segments(mesh, fi, fj)
+        else:   # the exact test of only the pairs its first step keeps (a few in a hundred on a surface)
+            keep = np.empty(len(fi), bool)
+            kern.straddling(np.ascontiguousarray(vertices), np.ascontiguousarray(faces), fi, fj, keep)
+            out = triangle_pairs_segments(mesh, fi[keep], fj[keep])
         unsafe = None
         if position is not None:
             mine = same & has_copy[fo[fi]]
@@ -445,7 +469,7 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
     if not within:
         lo_pad = hi_pad = None
     chunks = _candidates(lo, hi, lo_pad, hi_pad, ids, local_obj, searched, order, offsets, obj_lo, obj_hi,
-                         cell, origin)   # one chunk at a time: memory stays bounded
+                         cell, origin, fv, kern)   # one chunk at a time: memory stays bounded
     for result in _overlapped(narrow, chunks):
         collect(result)
     if position is not None:

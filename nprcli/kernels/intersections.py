@@ -1,0 +1,185 @@
+"""Kernels of the intersection search (``nprcli.lines.broad_phase``, ``nprcli.lines.intersections``).
+
+``entries`` makes a level's grid entries in one pass over the boxes (the numpy code makes them
+axis by axis, slot by slot). The entries are sorted by numpy; ``walk`` then walks the same runs
+of sorted entries as ``broad_phase._pairs``, but tests each pair as it is found with the
+filters of the exact phase that need no object data (``_boxes_meet``, ``_share_vertex``), so
+the tens of millions of candidate pairs of a big mesh are never stored. The pairs come in
+another order: in a cell, entries pair where their quantized x ranges meet, whatever order
+equal keys sort in, and the caller's output is sorted by face pair, each pair found once.
+
+An entry's box id, low-corner mask and quantized high x travel packed in one int64 (see
+``PAY_*``), so the sort moves one array with the keys, not three.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from nprcli.lines import broad_phase
+
+# the grid's layout, written out here: numba's cache sees changes to this file only
+CELL_BITS = 16
+X_BITS = 14
+if (CELL_BITS, X_BITS) != (broad_phase.CELL_BITS, broad_phase.X_BITS):
+    raise ImportError("nprcli.kernels.intersections: the grid's key layout differs from lines/broad_phase")
+_TOP = (1 << X_BITS) - 1
+PAY_MASK = X_BITS          # payload: box id << PAY_ID | low-corner mask << PAY_MASK | quantized high x
+PAY_ID = X_BITS + 3
+_CELL = ~np.int64(_TOP)    # clears the quantized low x of a key: its cell's first key
+_SCALE = float(1 << X_BITS)
+
+
+@numba.njit(cache=True, nogil=True)
+def face_boxes(vertices, faces, lo, hi):
+    """Fill lo, hi (3, F) with the lower and upper corners of each face's box (faces (F, 3)
+    of vertices (V, 3)), as ``np.minimum`` / ``np.maximum`` of the corners in order (NaN
+    spreads)."""
+    for f in range(faces.shape[0]):
+        i0, i1, i2 = faces[f, 0], faces[f, 1], faces[f, 2]
+        for c in range(3):
+            x0, x1, x2 = vertices[i0, c], vertices[i1, c], vertices[i2, c]
+            m = x0 if (x0 < x1 or x0 != x0) else x1
+            lo[c, f] = m if (m < x2 or m != m) else x2
+            m = x0 if (x0 > x1 or x0 != x0) else x1
+            hi[c, f] = m if (m > x2 or m != m) else x2
+
+
+@numba.njit(cache=True, nogil=True)
+def _cells(lo, hi, ids, pad, origin, cell):
+    """Per box ids[r] of lo, hi (3, N) grown by pad: its low cell packed as in a sort key
+    (N,) int64, quantized low and high x (N,) int64, and cells an axis less one (N, 3), as
+    ``broad_phase._entries`` computes them."""
+    n = len(ids)
+    packed = np.zeros(n, np.int64)
+    qlo = np.zeros(n, np.int64)
+    qhi = np.zeros(n, np.int64)
+    span = np.zeros((n, 3), np.int64)
+    for r in range(n):
+        b = ids[r]
+        for c in range(3):
+            fa = ((lo[c, b] - pad) - origin[c]) / cell
+            fb = ((hi[c, b] + pad) - origin[c]) / cell
+            ac, bc = np.floor(fa), np.floor(fb)
+            if c == 0:
+                qlo[r] = np.int64(min(np.floor((fa - ac) * _SCALE), _TOP))
+                qhi[r] = np.int64(min(np.floor((fb - bc) * _SCALE), _TOP))
+            packed[r] |= np.int64(ac) << ((2 - c) * CELL_BITS)
+            span[r, c] = np.int64(bc - ac)
+        packed[r] <<= X_BITS
+    return packed, qlo, qhi, span
+
+
+@numba.njit(cache=True, nogil=True)
+def entries(lo, hi, ids, pad, origin, cell):
+    """The grid entries of boxes ids (K,) int of lo, hi (3, N) grown by pad, at cells of size
+    ``cell`` from ``origin`` (3,): (key (E,) int64, payload (E,) int64), one for each cell a
+    box touches, in no particular order; key and payload as ``broad_phase._entries`` makes
+    key, box id (ids[r], not r), mask and high x."""
+    packed, qlo, qhi, span = _cells(lo, hi, ids, pad, origin, cell)
+    count = 0
+    for r in range(len(ids)):
+        count += (span[r, 0] + 1) * (span[r, 1] + 1) * (span[r, 2] + 1)
+    key = np.empty(count, np.int64)
+    pay = np.empty(count, np.int64)
+    at = 0
+    for r in range(len(ids)):
+        owner = np.int64(ids[r]) << PAY_ID
+        for dz in range(span[r, 2] + 1):
+            for dy in range(span[r, 1] + 1):
+                for dx in range(span[r, 0] + 1):
+                    k = packed[r] + (((np.int64(dx) << (2 * CELL_BITS)) | (np.int64(dy) << CELL_BITS) | dz) << X_BITS)
+                    key[at] = k + qlo[r] if dx == 0 else k
+                    mask = (1 if dx == 0 else 0) | (2 if dy == 0 else 0) | (4 if dz == 0 else 0)
+                    pay[at] = owner | (np.int64(mask) << PAY_MASK) | (qhi[r] if dx == span[r, 0] else _TOP)
+                    at += 1
+    return key, pay
+
+
+@numba.njit(cache=True, nogil=True)
+def walk(key, pay, probe_key, probe_pay, same, lo, hi, fv, p, j, stop, out_i, out_j):
+    """The pairs of ``broad_phase._pairs`` whose boxes meet and whose faces share no vertex,
+    written to out_i, out_j (C,) int32 from the walk's state (probe p, entry j; j < 0: the
+    start of p's run) until they are full or probe ``stop`` is reached.
+
+    key (E + 1,) int64 sorted, with a sentinel, pay (E,) int64 (see ``entries``); the probes'
+    likewise (P,), sorted too; same: the probes are the entries. lo, hi (3, N) float64 boxes
+    (grown already) and fv (3, N) int32 corners of the box ids. Returns (pairs written, p, j):
+    p == stop when the walk is done, else the state to go on from."""
+    n = 0
+    cap = len(out_i)
+    count = min(stop, len(probe_key))
+    lo0, lo1, lo2, hi0, hi1, hi2 = lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]
+    f0, f1, f2 = fv[0], fv[1], fv[2]
+    start = -1   # the first entry of the last probe's cell: the probes come in order
+    while p < count:
+        pk, pp = probe_key[p], probe_pay[p]
+        lim = (pk & _CELL) | (pp & _TOP)
+        if j < 0 and same:
+            j = p + 1
+        elif j < 0:
+            if start < 0:
+                start = np.searchsorted(key, pk & _CELL)
+            while key[start] < (pk & _CELL):
+                start += 1
+            j = start
+        a = np.uint64(pp >> PAY_ID)   # unsigned: no test for negative indices on each load
+        m = pp >> PAY_MASK
+        al0, al1, al2, ah0, ah1, ah2 = lo0[a], lo1[a], lo2[a], hi0[a], hi1[a], hi2[a]
+        a0, a1, a2 = f0[a], f1[a], f2[a]
+        while key[j] <= lim:   # the sentinel ends every run
+            q = pay[j]
+            b = np.uint64(q >> PAY_ID)
+            # tests without branches: each outcome is a coin toss, a missed guess costs more than the loads
+            ok = ((m | (q >> PAY_MASK)) & 7) == 7
+            ok &= (al0 <= hi0[b]) & (lo0[b] <= ah0) & (al1 <= hi1[b]) & (lo1[b] <= ah1)
+            ok &= (al2 <= hi2[b]) & (lo2[b] <= ah2)
+            v0, v1, v2 = f0[b], f1[b], f2[b]
+            ok &= (a0 != v0) & (a1 != v0) & (a2 != v0) & (a0 != v1) & (a1 != v1) & (a2 != v1)   # no shared vertex
+            ok &= (a0 != v2) & (a1 != v2) & (a2 != v2)
+            if ok:
+                if n == cap:
+                    return n, p, j
+                out_i[n] = a
+                out_j[n] = b
+                n += 1
+            j += 1
+        p += 1
+        j = -1
+    return n, p, j
+
+
+
+@numba.njit(cache=True, nogil=True)
+def _normal(v, i, j, k):
+    """``intersections._cross(v[j] - v[i], v[k] - v[i])`` of rows of v (V, 3), as (3,) scalars."""
+    e0, e1, e2 = v[j, 0] - v[i, 0], v[j, 1] - v[i, 1], v[j, 2] - v[i, 2]
+    f0, f1, f2 = v[k, 0] - v[i, 0], v[k, 1] - v[i, 1], v[k, 2] - v[i, 2]
+    return e1 * f2 - e2 * f1, e2 * f0 - e0 * f2, e0 * f1 - e1 * f0
+
+
+@numba.njit(cache=True, nogil=True)
+def _sides(v, corners, origin, n0, n1, n2):
+    """Whether rows corners (3,) of v (V, 3) lie on both sides (rule s >= 0) of the plane
+    through row origin of normal n; s as ``intersections._dot(v[c] - v[origin], n)``."""
+    pos = 0
+    for r in range(3):
+        c = corners[r]
+        s = (v[c, 0] - v[origin, 0]) * n0 + (v[c, 1] - v[origin, 1]) * n1 + (v[c, 2] - v[origin, 2]) * n2
+        pos += s >= 0
+    return 0 < pos < 3
+
+
+@numba.njit(cache=True, nogil=True)
+def straddling(vertices, faces, fa, fb, out):
+    """Fill out (K,) bool: whether face pair (fa[k], fb[k]) passes the first test of
+    ``intersections.triangle_pairs_segments`` (both faces with a plane, each with corners on
+    both sides of the other's), by the same float operations in the same order: only these
+    pairs can give a segment. vertices (V, 3) float64, faces (F, 3)."""
+    for k in range(len(fa)):
+        a, b = faces[fa[k]], faces[fb[k]]
+        na0, na1, na2 = _normal(vertices, a[0], a[1], a[2])
+        nb0, nb1, nb2 = _normal(vertices, b[0], b[1], b[2])
+        out[k] = (na0 != 0 or na1 != 0 or na2 != 0) and (nb0 != 0 or nb1 != 0 or nb2 != 0) \
+            and _sides(vertices, b, a[0], na0, na1, na2) and _sides(vertices, a, b[0], nb0, nb1, nb2)

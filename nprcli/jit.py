@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import sys
 import threading
 from types import ModuleType
 
@@ -25,6 +26,7 @@ ENV = "NPR_JIT"
 _lock = threading.Lock()
 _loaded: dict[str, ModuleType | None] = {}
 _warming = False
+SKIP_BLAS_CHECK = False  # set by the command line (see _prepare_numba)
 used: set[str] = set()   # kernel modules this process has used (``npr render --stats``: jit_kernels)
 
 
@@ -55,10 +57,34 @@ def _module(name: str) -> ModuleType | None:
     with _lock:
         if name not in _loaded:
             try:
+                if not _loaded:
+                    _prepare_numba()
                 _loaded[name] = importlib.import_module(f"nprcli.kernels.{name}")
             except Exception:  # noqa: BLE001  numba missing or not working with this numpy: numpy runs
                 _loaded[name] = None
         return _loaded[name]
+
+
+def _prepare_numba() -> None:
+    """Import numba and load the registries every kernel call needs. In the command line
+    (``SKIP_BLAS_CHECK``) numba's check for a BLAS, which imports scipy.linalg (0.17 s) for
+    np.dot and friends, is answered "none": no kernel here uses them, and the command line
+    runs no one else's numba code."""
+    import numba.np.linalg as linalg
+    from numba.core.registry import cpu_target
+
+    original = linalg.ensure_blas
+    if SKIP_BLAS_CHECK and "numba.np.arraymath" not in sys.modules:
+        linalg.ensure_blas = _no_blas
+    try:
+        cpu_target.target_context.refresh()
+        cpu_target.typing_context.refresh()
+    finally:
+        linalg.ensure_blas = original
+
+
+def _no_blas() -> None:
+    raise ImportError("npr's kernels use no BLAS")
 
 
 def available() -> bool:

@@ -6,6 +6,7 @@ import json
 
 import click
 
+from nprcli import jit
 from nprcli.cli.options import (
     ReportingGroup,
     check_stdin,
@@ -34,6 +35,7 @@ def main(verbose, quiet):
     A MODEL of - is read from standard input (with --input-format), an output -o - goes to
     standard output (with --format)."""
     prefer_small_pages()
+    jit.SKIP_BLAS_CHECK = True   # the command line runs only npr's kernels (see nprcli/jit.py)
     ctx = click.get_current_context()
     ctx.with_resource(quiet_warnings(verbosity(ctx)))
 

@@ -21,13 +21,11 @@ import threading
 from types import ModuleType
 
 MIN_FACES = 200_000
-WARM_FILE_BYTES = 6_000_000  # a model file this big has about MIN_FACES faces or more (OBJ: ~35 bytes a face)
 ENV = "NPR_JIT"
 _lock = threading.Lock()
 _loaded: dict[str, ModuleType | None] = {}
-_warming = False
 SKIP_BLAS_CHECK = False  # set by the command line (see _prepare_numba)
-used: set[str] = set()   # kernel modules this process has used (``npr render --stats``: jit_kernels)
+calls: dict[str, int] = {}   # kernel module -> times handed out in this process (--stats: compiled_<name>)
 
 
 def mode() -> str:
@@ -49,7 +47,7 @@ def kernels(name: str, size: int, minimum: int = MIN_FACES) -> ModuleType | None
         return None
     module = _module(name)
     if module is not None:
-        used.add(name)
+        calls[name] = calls.get(name, 0) + 1
     return module
 
 
@@ -95,22 +93,3 @@ def available() -> bool:
         return False
     return True
 
-
-def warm_up(file_bytes: int) -> None:
-    """For a model file of ``file_bytes``: when it is big enough to use the kernels, import
-    numba and load its machinery on a second thread while this one reads the file (about
-    0.3 s that would otherwise come before the first kernel)."""
-    global _warming
-    if mode() == "off" or (mode() == "auto" and file_bytes < WARM_FILE_BYTES) or _warming:
-        return
-    _warming = True
-    threading.Thread(target=_warm, name="npr-jit-warm-up", daemon=True).start()
-
-
-def _warm() -> None:
-    import numpy as np
-    k = _module("topology")
-    if k is not None:  # one call loads the machinery every kernel shares
-        k.kept_near(np.zeros((0, 3), np.int64), 0, np.zeros(0, np.bool_))
-        _module("clean")
-        _module("refine")

@@ -275,6 +275,7 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
             own.commit()
         return result
     stats = stats or Stats()
+    kernel_calls = dict(jit.calls)
     if not isinstance(outputs, PipedOutputSet) and any(p == STDOUT for p, _ in req.outputs):
         raise NprError("-: standard output is not one of this run's outputs")
     check_outputs(req)
@@ -304,6 +305,9 @@ def render(req: RenderRequest, stats: Stats | None = None, mesh: Mesh | None = N
         tracker = pipe.tracker
     if sequence:
         stats.count("frames", len(cameras))
+    for name, n in sorted(jit.calls.items()):   # which compiled kernels ran (big meshes only)
+        if n > kernel_calls.get(name, 0):
+            stats.count(f"compiled_{name}", n - kernel_calls.get(name, 0))
     if req.stats_path:
         outputs.add(req.stats_path, stats_json(stats.as_dict()))
     return stats.as_dict()
@@ -314,8 +318,6 @@ def load_model(path: str, stats: Stats, mesh: Mesh | None = None, input_format: 
     ``path`` is ``-`` (or ``mesh`` when given), with at least one face."""
     if mesh is None:
         with stats.stage("load"):
-            if path != "-" and os.path.isfile(path):
-                jit.warm_up(os.path.getsize(path))
             mesh = Mesh.from_objects(load_input(path, input_format))
     if len(mesh.faces) == 0:
         r = mesh.report

@@ -201,3 +201,25 @@ def test_chains_same(monkeypatch, model):
     a, b = both(monkeypatch, run)
     assert len(a[2]) > 3 and a[4].any() == b[4].any()
     assert_same(a, b)
+
+
+@pytest.mark.parametrize("mode", ["0", "1"])
+def test_stats_show_compiled_kernels(monkeypatch, tmp_path, mode):
+    """--stats counts the compiled kernels a render used (none with NPR_JIT=0), and the
+    drawing is the same either way."""
+    import json
+
+    from click.testing import CliRunner
+
+    from nprcli.cli import main
+    monkeypatch.setenv("NPR_JIT", mode)
+    out, stats = tmp_path / f"b{mode}.svg", tmp_path / "s.json"
+    r = CliRunner().invoke(main, ["render", str(MODELS / "stanford-bunny.obj"), "-o", str(out), "--stats", str(stats)])
+    assert r.exit_code == 0, r.output
+    counts = json.loads(stats.read_text())["counts"]
+    compiled = {k for k in counts if k.startswith("compiled_")}
+    assert (compiled >= {"compiled_topology", "compiled_clean"}) if mode == "1" else not compiled
+    other = tmp_path / ("b0.svg" if mode == "1" else "b1.svg")
+    monkeypatch.setenv("NPR_JIT", "0" if mode == "1" else "1")
+    CliRunner().invoke(main, ["render", str(MODELS / "stanford-bunny.obj"), "-o", str(other)])
+    assert out.read_bytes() == other.read_bytes()

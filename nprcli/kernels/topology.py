@@ -121,28 +121,66 @@ def _join(parent, a, b):
 def corner_groups(flat, h0, h1):
     """(3F,) labels of corners joined across the smooth edges whose two half-edges are
     (h0[i], h1[i]), numbered by each group's smallest corner: ``Mesh._corner_groups``.
-    A half-edge h runs from corner h's vertex to the next corner's in its face."""
+    A half-edge h runs from corner h's vertex to the next corner's in its face.
+
+    Consistently oriented edges link each corner to the next around its vertex (across its
+    outgoing edge) and the one before (across its incoming edge): each group is walked both
+    ways from its smallest corner. Edges whose faces run the same way (a flipped face) then
+    join the walked groups by union-find."""
     n = flat.shape[0]
-    parent = np.arange(n).astype(h0.dtype)
+    twin = np.full(n, -1, h0.dtype)
+    same = 0
     for i in range(h0.shape[0]):
         a, b = h0[i], h1[i]
-        na = a + 1 if a % 3 < 2 else a - 2
-        nb = b + 1 if b % 3 < 2 else b - 2
         if flat[a] == flat[b]:
-            _join(parent, a, b)
-            _join(parent, na, nb)
+            same += 1
         else:
-            _join(parent, a, nb)
-            _join(parent, na, b)
-    label = np.empty(n, h0.dtype)
+            twin[a] = b
+            twin[b] = a
+    label = np.full(n, -1, h0.dtype)
     groups = 0
-    for c in range(n):  # a root is its group's smallest corner, so it comes first
-        r = _find(parent, c)
-        if r == c:
-            label[c] = groups
-            groups += 1
+    for c in range(n):
+        if label[c] >= 0:
+            continue
+        g = groups
+        groups += 1
+        label[c] = g
+        x = c
+        while True:   # forward: the corner after the twin of x's outgoing half-edge
+            t = twin[x]
+            if t < 0:
+                break
+            y = t + 1 if t % 3 < 2 else t - 2
+            if label[y] >= 0:
+                break
+            label[y] = g
+            x = y
+        x = c
+        while True:   # backward: the twin of x's incoming half-edge starts at x's vertex
+            p = twin[x - 1 if x % 3 > 0 else x + 2]
+            if p < 0 or label[p] >= 0:
+                break
+            label[p] = g
+            x = p
+    if same == 0:
+        return label
+    parent = np.arange(groups).astype(h0.dtype)
+    for i in range(h0.shape[0]):
+        a, b = h0[i], h1[i]
+        if flat[a] == flat[b]:
+            _join(parent, label[a], label[b])
+            _join(parent, label[a + 1 if a % 3 < 2 else a - 2], label[b + 1 if b % 3 < 2 else b - 2])
+    rank = np.empty(groups, h0.dtype)
+    r = 0
+    for g in range(groups):   # a root is its merged group's smallest (its first corner is too)
+        root = _find(parent, g)
+        if root == g:
+            rank[g] = r
+            r += 1
         else:
-            label[c] = label[r]
+            rank[g] = rank[root]
+    for c in range(n):
+        label[c] = rank[label[c]]
     return label
 
 

@@ -223,3 +223,16 @@ def test_stats_show_compiled_kernels(monkeypatch, tmp_path, mode):
     monkeypatch.setenv("NPR_JIT", "0" if mode == "1" else "1")
     CliRunner().invoke(main, ["render", str(MODELS / "stanford-bunny.obj"), "-o", str(other)])
     assert out.read_bytes() == other.read_bytes()
+
+
+@pytest.mark.parametrize("model", ["stanford-bunny.obj", "truck.obj"])
+def test_edge_table_two_threads(monkeypatch, model):
+    """The table made on two threads (vertex ranges) is the one-thread table."""
+    from nprcli import load
+    from nprcli.kernels import topology as K
+    mesh = load(MODELS / model)
+    one = K.edge_table(mesh.faces, len(mesh.vertices), np.int32)
+    monkeypatch.setattr(K, "PARALLEL_FACES", 0)
+    assert_same(one, K.edge_table(mesh.faces, len(mesh.vertices), np.int32))
+    want = both(monkeypatch, lambda: tuple(edge_table(mesh.faces, len(mesh.vertices))))[0]
+    assert_same(want, K.edge_table(mesh.faces, len(mesh.vertices), np.int32))

@@ -10,32 +10,39 @@ import numpy as np
 
 
 @numba.njit(cache=True, nogil=True)
-def _bucket_by_lower(faces, n_vertices):
-    """Half-edges 3 f + k grouped by their lower vertex (counting sort, stable), each group
-    then ordered by the upper vertex (insertion sort, stable). Returns (start (V+1,), half
-    ids (H,), upper vertex of each (H,)) in that order."""
-    nf = faces.shape[0]
-    start = np.zeros(n_vertices + 1, np.int64)
-    for f in range(nf):
+def _count_lower(faces, v0, v1, start):
+    """start[v + 1] = half-edges whose lower vertex is v, for v0 <= v < v1."""
+    for f in range(faces.shape[0]):
         for k in range(3):
-            a = faces[f, k]
-            b = faces[f, (k + 1) % 3]
-            start[min(a, b) + 1] += 1
-    for v in range(n_vertices):
-        start[v + 1] += start[v]
-    fill = start[:-1].copy()
-    half = np.empty(3 * nf, np.int64)
-    upper = np.empty(3 * nf, np.int64)
-    for f in range(nf):
-        for k in range(3):
-            a = faces[f, k]
-            b = faces[f, (k + 1) % 3]
+            a, b = faces[f, k], faces[f, (k + 1) % 3]
             lo = min(a, b)
-            i = fill[lo]
-            fill[lo] = i + 1
-            half[i] = 3 * f + k
-            upper[i] = max(a, b)
-    for v in range(n_vertices):
+            if v0 <= lo < v1:
+                start[lo + 1] += 1
+
+
+@numba.njit(cache=True, nogil=True)
+def _prefix(start):
+    for v in range(1, start.shape[0]):
+        start[v] += start[v - 1]
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill_lower(faces, v0, v1, start, half, upper):
+    """Half-edges 3 f + k of lower vertex v0 <= v < v1 put at start[v]..start[v + 1] (in
+    ascending order: a counting sort is stable), then each group ordered by the upper vertex
+    (insertion sort, stable). Returns the number of distinct edges among them."""
+    fill = start[v0:v1].copy()
+    for f in range(faces.shape[0]):
+        for k in range(3):
+            a, b = faces[f, k], faces[f, (k + 1) % 3]
+            lo = min(a, b)
+            if v0 <= lo < v1:
+                i = fill[lo - v0]
+                fill[lo - v0] = i + 1
+                half[i] = 3 * f + k
+                upper[i] = max(a, b)
+    n_edges = 0
+    for v in range(v0, v1):
         for i in range(start[v] + 1, start[v + 1]):
             u, h = upper[i], half[i]
             j = i - 1
@@ -45,14 +52,20 @@ def _bucket_by_lower(faces, n_vertices):
                 j -= 1
             upper[j + 1] = u
             half[j + 1] = h
-    return start, half, upper
+        prev = -1
+        for i in range(start[v], start[v + 1]):
+            if upper[i] != prev:
+                n_edges += 1
+                prev = upper[i]
+    return n_edges
 
 
 @numba.njit(cache=True, nogil=True)
-def _edges_of_buckets(start, half, upper, n_vertices, edges, face_edges, counts, halves):
-    """Fills the table's arrays (sized for E edges) from ``_bucket_by_lower``'s order."""
-    e = -1
-    for v in range(n_vertices):
+def _edges_of_buckets(start, half, upper, v0, v1, e0, edges, face_edges, counts, halves):
+    """Fills the table's rows from edge e0 on for lower vertices v0 <= v < v1, from
+    ``_fill_lower``'s order."""
+    e = e0 - 1
+    for v in range(v0, v1):
         prev = -1
         for i in range(start[v], start[v + 1]):
             u = upper[i]
@@ -70,30 +83,48 @@ def _edges_of_buckets(start, half, upper, n_vertices, edges, face_edges, counts,
             face_edges[half[i]] = e
 
 
-@numba.njit(cache=True, nogil=True)
-def _count_edges(start, upper, n_vertices):
-    n = 0
-    for v in range(n_vertices):
-        prev = -1
-        for i in range(start[v], start[v + 1]):
-            if upper[i] != prev:
-                n += 1
-                prev = upper[i]
-    return n
+PARALLEL_FACES = 100_000  # from here the table is made on two threads, each for half the vertices
 
 
 def edge_table(faces: np.ndarray, n_vertices: int, halves_dtype):
     """(edges (E, 2) int64, face_edges (F, 3) int64, counts (E,) int32, halves (E, 2)) exactly
-    as ``topology.edge_table`` makes them."""
+    as ``topology.edge_table`` makes them: half-edges bucketed by their lower vertex, the
+    vertices split in two ranges done on two threads (each reads every face, writes its own)."""
     faces = np.ascontiguousarray(faces, dtype=np.int64)
-    start, half, upper = _bucket_by_lower(faces, n_vertices)
-    n_edges = _count_edges(start, upper, n_vertices)
-    edges = np.empty((n_edges, 2), np.int64)
-    face_edges = np.empty(3 * len(faces), np.int64)
-    counts = np.empty(n_edges, np.int32)
-    halves = np.empty((n_edges, 2), halves_dtype)
-    _edges_of_buckets(start, half, upper, n_vertices, edges, face_edges, counts, halves)
+    nh = 3 * len(faces)
+    id_type = np.int32 if max(nh, n_vertices) < 2 ** 31 else np.int64
+    ranges = [(0, n_vertices // 2), (n_vertices // 2, n_vertices)] if len(faces) >= PARALLEL_FACES \
+        else [(0, n_vertices)]
+    start = np.zeros(n_vertices + 1, np.int64)
+    half, upper = np.empty(nh, id_type), np.empty(nh, id_type)
+    _both(ranges, lambda v0, v1: _count_lower(faces, v0, v1, start))
+    _prefix(start)
+    n_edges = _both(ranges, lambda v0, v1: _fill_lower(faces, v0, v1, start, half, upper))
+    edges = np.empty((sum(n_edges), 2), np.int64)
+    face_edges = np.empty(nh, np.int64)
+    counts = np.empty(len(edges), np.int32)
+    halves = np.empty((len(edges), 2), halves_dtype)
+    first = np.concatenate([[0], np.cumsum(n_edges)[:-1]]).tolist()
+    _both([(v0, v1, e0) for (v0, v1), e0 in zip(ranges, first)],
+          lambda v0, v1, e0: _edges_of_buckets(start, half, upper, v0, v1, e0, edges, face_edges, counts, halves))
     return edges, face_edges.reshape(-1, 3), counts, halves
+
+
+def _both(args: list, fn) -> list:
+    """fn(*a) for each a of args (one or two), the second on a thread of its own; results in
+    order. The kernels let go of the GIL."""
+    if len(args) == 1:
+        return [fn(*args[0])]
+    import threading
+    out = [None, None]
+
+    def second():
+        out[1] = fn(*args[1])
+    t = threading.Thread(target=second)
+    t.start()
+    out[0] = fn(*args[0])
+    t.join()
+    return out
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

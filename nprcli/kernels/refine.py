@@ -135,3 +135,67 @@ def faces_at_vertices(faces, mask):
             out[n] = f
             n += 1
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def contour_pieces(vertices, faces, ids, values, label, table, face_edges, halves, n_edges, eye, ortho, forward,
+                   two_eps):
+    """The smooth-contour segment of each face ``ids`` (K,) (``features.contour_segments``,
+    the same bits): points (K, 2, 3) and normals (K, 2, 3) where d = values[label] changes
+    sign on the face's edges (interpolated from each edge's lower vertex), chaining keys
+    (K, 2) (the edge, or a key of the face's own on an edge that is not smooth), and (K,)
+    whether the face's normal looks toward the eye at its centre."""
+    flat = faces.reshape(-1)
+    lab = label.reshape(-1)
+    k_n = ids.shape[0]
+    p = np.empty((k_n, 2, 3))
+    normal = np.empty((k_n, 2, 3))
+    keys = np.empty((k_n, 2), np.int64)
+    front = np.empty(k_n, np.bool_)
+    for r in range(k_n):
+        f = ids[r]
+        s0 = values[label[f, 0]] >= 0
+        s1 = values[label[f, 1]] >= 0
+        s2 = values[label[f, 2]] >= 0
+        ch0, ch1, ch2 = s0 != s1, s1 != s2, s2 != s0
+        first = 0 if ch0 else (1 if ch1 else 2)
+        second = 2 if ch2 else (1 if ch1 else 0)
+        for end in range(2):
+            k = first if end == 0 else second
+            i, j = k, (k + 1) % 3
+            if faces[f, i] > faces[f, j]:
+                a, b = j, i
+            else:
+                a, b = i, j
+            da, db = values[label[f, a]], values[label[f, b]]
+            t = da / (da - db)
+            va, vb = faces[f, a], faces[f, b]
+            ga, gb = label[f, a], label[f, b]
+            for c in range(3):
+                xa = vertices[va, c]
+                p[r, end, c] = xa + t * (vertices[vb, c] - xa)
+                na = table[ga, c]
+                normal[r, end, c] = na + t * (table[gb, c] - na)
+            e = face_edges[f, k]
+            keys[r, end] = e if _smooth(e, halves, flat, table, lab) else n_edges + 3 * f + k
+        v0, v1, v2 = faces[f, 0], faces[f, 1], faces[f, 2]
+        e10 = vertices[v1, 0] - vertices[v0, 0]
+        e11 = vertices[v1, 1] - vertices[v0, 1]
+        e12 = vertices[v1, 2] - vertices[v0, 2]
+        e20 = vertices[v2, 0] - vertices[v0, 0]
+        e21 = vertices[v2, 1] - vertices[v0, 1]
+        e22 = vertices[v2, 2] - vertices[v0, 2]
+        cx, cy, cz = e11 * e22 - e12 * e21, e12 * e20 - e10 * e22, e10 * e21 - e11 * e20
+        length = math.sqrt(cx * cx + cy * cy + cz * cz)
+        if length > two_eps:
+            nx, ny, nz = cx / length, cy / length, cz / length
+        else:
+            nx = ny = nz = 0.0
+        if ortho:
+            wx, wy, wz = -forward[0], -forward[1], -forward[2]
+        else:
+            wx = eye[0] - (vertices[v0, 0] + vertices[v1, 0] + vertices[v2, 0]) / 3.0
+            wy = eye[1] - (vertices[v0, 1] + vertices[v1, 1] + vertices[v2, 1]) / 3.0
+            wz = eye[2] - (vertices[v0, 2] + vertices[v1, 2] + vertices[v2, 2]) / 3.0
+        front[r] = nx * wx + ny * wy + nz * wz > 0
+    return p, normal, keys, front

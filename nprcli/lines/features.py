@@ -158,6 +158,15 @@ def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> 
     faces = d.changing()
     if len(faces) == 0:
         return Segments.empty()
+    from nprcli import jit
+    k = jit.kernels("refine", len(f))
+    if k is not None and isinstance(corner_normals, CornerNormals) and d.label is not None:
+        p, normal, keys, front = k.contour_pieces(
+            mesh.vertices, f, faces, d.values, d.label, corner_normals.table, mesh.face_edges, mesh.edge_halfedges,
+            len(mesh.edges), np.asarray(camera.eye, np.float64), bool(camera.ortho),
+            np.asarray(camera.forward, np.float64), 2 * mesh.area_epsilon)
+        return Segments(p, normal, np.full(len(faces), TYPE_CODE["contour"], np.int8), faces,
+                        f[faces], keys, front, np.full(len(faces), -1, np.int64))
     sf = d.side_of(faces)                                   # (K, 3)
     ch = sf != np.roll(sf, -1, axis=1)                      # edge k = (corner k, corner k+1)
     x = mesh.vertices[f[faces]]                             # (K, 3, 3): only where needed

@@ -236,3 +236,24 @@ def test_edge_table_two_threads(monkeypatch, model):
     assert_same(one, K.edge_table(mesh.faces, len(mesh.vertices), np.int32))
     want = both(monkeypatch, lambda: tuple(edge_table(mesh.faces, len(mesh.vertices))))[0]
     assert_same(want, K.edge_table(mesh.faces, len(mesh.vertices), np.int32))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_sweep_candidates_same(monkeypatch, seed):
+    """The compiled sweep gives numpy's candidate pairs in numpy's order, across chunks."""
+    from nprcli.visibility import sweep
+    rng = np.random.default_rng(seed)
+    n = 3000
+    a = rng.random((n, 2)) * 500
+    b = a + rng.normal(size=(n, 2)) * 20
+    b[:50] = a[:50]                      # points
+    a[50:100, 1] = b[50:100, 1] = 7.0    # one horizontal line
+    monkeypatch.setattr(sweep, "CHUNK", 4096)
+
+    def run():
+        pairs = list(sweep.candidate_pairs(a, b, 1e-6))
+        return np.concatenate([p[0] for p in pairs]), np.concatenate([p[1] for p in pairs])
+    x, y = both(monkeypatch, run)
+    assert len(x[0]) > 10_000
+    assert_same(x, y)
+    assert_same(*both(monkeypatch, lambda: sweep.find_intersections(a, b, 1e-6)))

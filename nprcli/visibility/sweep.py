@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 CHUNK = 1 << 20
+SWEEP_JIT_SEGMENTS = 20_000  # from here the candidates come from the compiled sweep
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -34,6 +35,11 @@ def candidate_pairs(a: np.ndarray, b: np.ndarray, tol: float):
     count = stop - np.arange(len(order)) - 1
     count = np.maximum(count, 0)
     ymin_s, ymax_s = ymin[order], ymax[order]
+    from nprcli import jit
+    k = jit.kernels("sweep", len(order), minimum=SWEEP_JIT_SEGMENTS)
+    if k is not None:
+        yield from _compiled_pairs(k, order, stop, ymin_s, ymax_s)
+        return
     start = 0
     n = len(order)
     while start < n:
@@ -47,6 +53,17 @@ def candidate_pairs(a: np.ndarray, b: np.ndarray, tol: float):
         keep = (ymin_s[j] <= ymax_s[i]) & (ymin_s[i] <= ymax_s[j])
         yield order[i[keep]], order[j[keep]]
         start = end
+
+
+def _compiled_pairs(k, order, stop, ymin_s, ymax_s):
+    """``candidate_pairs``'s pairs from the compiled sweep, CHUNK at a time (the same pairs
+    in the same order, without the x-overlapping pairs the y test drops)."""
+    out_i, out_j = np.empty(CHUNK, np.int64), np.empty(CHUNK, np.int64)
+    i = j = 0
+    while i < len(order):
+        n, i, j = k.overlapping(stop, ymin_s, ymax_s, i, j, out_i, out_j)
+        if n:
+            yield order[out_i[:n]], order[out_j[:n]]
 
 
 def all_pairs(n: int):

@@ -149,9 +149,10 @@ def _join(parent, a, b):
 
 
 @numba.njit(cache=True, nogil=True)
-def corner_groups(flat, h0, h1):
-    """(3F,) labels of corners joined across the smooth edges whose two half-edges are
-    (h0[i], h1[i]), numbered by each group's smallest corner: ``Mesh._corner_groups``.
+def corner_groups(flat, halves, smooth):
+    """(3F,) labels of corners joined across the smooth edges (ids ``smooth``) whose two
+    half-edges are halves[e] (E, 2), numbered by each group's smallest corner:
+    ``Mesh._corner_groups``.
     A half-edge h runs from corner h's vertex to the next corner's in its face.
 
     Consistently oriented edges link each corner to the next around its vertex (across its
@@ -159,16 +160,16 @@ def corner_groups(flat, h0, h1):
     ways from its smallest corner. Edges whose faces run the same way (a flipped face) then
     join the walked groups by union-find."""
     n = flat.shape[0]
-    twin = np.full(n, -1, h0.dtype)
+    twin = np.full(n, -1, halves.dtype)
     same = 0
-    for i in range(h0.shape[0]):
-        a, b = h0[i], h1[i]
+    for e in smooth:
+        a, b = halves[e, 0], halves[e, 1]
         if flat[a] == flat[b]:
             same += 1
         else:
             twin[a] = b
             twin[b] = a
-    label = np.full(n, -1, h0.dtype)
+    label = np.full(n, -1, halves.dtype)
     groups = 0
     for c in range(n):
         if label[c] >= 0:
@@ -195,13 +196,13 @@ def corner_groups(flat, h0, h1):
             x = p
     if same == 0:
         return label
-    parent = np.arange(groups).astype(h0.dtype)
-    for i in range(h0.shape[0]):
-        a, b = h0[i], h1[i]
+    parent = np.arange(groups).astype(halves.dtype)
+    for e in smooth:
+        a, b = halves[e, 0], halves[e, 1]
         if flat[a] == flat[b]:
             _join(parent, label[a], label[b])
             _join(parent, label[a + 1 if a % 3 < 2 else a - 2], label[b + 1 if b % 3 < 2 else b - 2])
-    rank = np.empty(groups, h0.dtype)
+    rank = np.empty(groups, halves.dtype)
     r = 0
     for g in range(groups):   # a root is its merged group's smallest (its first corner is too)
         root = _find(parent, g)

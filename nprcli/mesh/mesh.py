@@ -409,13 +409,15 @@ class Mesh:
     RELEASABLE = ("_edge_table", "edge_faces", "boundary_edges", "nonmanifold_edges", "edge_cos_dihedral",
                   "_winding_flipped", "_face_cross", "face_normals", "face_centers")
 
-    def release_caches(self) -> int:
+    def release_caches(self, keep: tuple[str, ...] = ()) -> int:
         """Drop the cached topology, per-face arrays, kept corner normals and view tests
-        (``RELEASABLE``, ``derived.corner_normals``, ``view_memo``): for a mesh whose last
-        view has its refined copy. Anything asked for again is remade, never wrong. Returns
-        the bytes let go."""
+        (``RELEASABLE`` but ``keep``, ``derived.corner_normals``, ``view_memo``): for a mesh
+        whose last view has its refined copy. Anything asked for again is remade, never wrong.
+        Returns the bytes let go."""
         freed = 0
         for name in self.RELEASABLE:
+            if name in keep:
+                continue
             value = self.__dict__.pop(name, None)
             freed += sum(a.nbytes for a in (value if isinstance(value, tuple) else (value,))
                          if isinstance(a, np.ndarray))
@@ -492,8 +494,7 @@ class Mesh:
         flat = self.faces.reshape(-1)
         k = jit.kernels("topology", nf)
         if k is not None:
-            h = self.edge_halfedges[smooth_edges]
-            return k.corner_groups(flat, np.ascontiguousarray(h[:, 0]), np.ascontiguousarray(h[:, 1]))
+            return k.corner_groups(flat, self.edge_halfedges, np.asarray(smooth_edges, np.int64))
         corner = np.arange(n, dtype=dtype)
         after = corner + np.tile(np.array([1, 1, -2], dtype), nf)  # the next half-edge in its face
         h = self.edge_halfedges[smooth_edges]

@@ -93,3 +93,24 @@ def available() -> bool:
         return False
     return True
 
+
+
+def on_threads(args: list, fn) -> list:
+    """[fn(*a) for a in args] (one or two), the second on a thread of its own: for kernels,
+    which let go of the GIL, on halves of their work. Results in order."""
+    if len(args) == 1:
+        return [fn(*args[0])]
+    out = [None, None]
+
+    def second():
+        out[1] = fn(*args[1])
+    t = threading.Thread(target=second)
+    t.start()
+    out[0] = fn(*args[0])
+    t.join()
+    return out
+
+
+def halves(n: int, minimum: int) -> list[tuple[int, int]]:
+    """[(0, n)], or the two halves of range(n) from ``minimum`` items on."""
+    return [(0, n // 2), (n // 2, n)] if n >= minimum else [(0, n)]

@@ -91,9 +91,13 @@ def bunny_view(tolerance_px, ortho=False):
     return mesh, mesh.corner_normals(creases), creases, camera
 
 
+@pytest.mark.parametrize("threads", [1, 2])
 @pytest.mark.parametrize("tolerance", [0.05, 0.3])
-def test_refinement_same_both_ways(monkeypatch, tolerance):
-    """Whole refinements: the same faces split, the same vertices, normals and creases."""
+def test_refinement_same_both_ways(monkeypatch, tolerance, threads):
+    """Whole refinements: the same faces split, the same vertices, normals and creases (the
+    errors found on one thread or two)."""
+    monkeypatch.setattr(R, "PARALLEL_FACES", 50_000 if threads == 1 else 0)
+
     def run():
         mesh, cn, creases, camera = bunny_view(tolerance)
         r = R.refine_near_contours(mesh, cn, creases, camera, tolerance)
@@ -129,11 +133,15 @@ def test_masks_same(monkeypatch):
                                   np.flatnonzero(vmask[mesh.faces].any(axis=1)))
 
 
+@pytest.mark.parametrize("threads", [1, 2])
 @pytest.mark.parametrize("model", ["stanford-bunny.obj", "fandisk.obj", "truck.obj", "wingnut.obj"])
-def test_assembled_mesh_same(monkeypatch, model):
+def test_assembled_mesh_same(monkeypatch, model, threads):
     """Loading a model (cleaning, edge table, areas, winding flips, dihedral angles) gives the
-    same arrays both ways."""
+    same arrays both ways (the kernels on one thread, or on two however small the mesh)."""
     from nprcli import load
+    from nprcli.kernels import topology as K
+    if threads == 2:
+        monkeypatch.setattr(K, "PARALLEL_FACES", 0)
 
     def run():
         m = load(MODELS / model)

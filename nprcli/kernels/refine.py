@@ -40,7 +40,7 @@ def _smooth(e, halves, flat, table, lab):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def face_errors(vertices, faces, ids, table, label, face_edges, halves, eye, depth_axis, focal,
+def face_errors(ids, vertices, faces, table, label, face_edges, halves, eye, depth_axis, focal,
                 ortho, pixel_scale, min_depth, max_slope):
     """(K,) worst PN edge bulge in px over the smooth edges of faces ``ids`` (K,):
     ``refine._face_errors``. table (G, 3), label (F, 3) the corner normals; depth_axis (3,)

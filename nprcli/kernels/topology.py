@@ -8,6 +8,8 @@ import math
 import numba
 import numpy as np
 
+from nprcli.jit import on_threads
+
 
 @numba.njit(cache=True, nogil=True)
 def _count_lower(faces, v0, v1, start):
@@ -97,34 +99,17 @@ def edge_table(faces: np.ndarray, n_vertices: int, halves_dtype):
         else [(0, n_vertices)]
     start = np.zeros(n_vertices + 1, np.int64)
     half, upper = np.empty(nh, id_type), np.empty(nh, id_type)
-    _both(ranges, lambda v0, v1: _count_lower(faces, v0, v1, start))
+    on_threads(ranges, lambda v0, v1: _count_lower(faces, v0, v1, start))
     _prefix(start)
-    n_edges = _both(ranges, lambda v0, v1: _fill_lower(faces, v0, v1, start, half, upper))
+    n_edges = on_threads(ranges, lambda v0, v1: _fill_lower(faces, v0, v1, start, half, upper))
     edges = np.empty((sum(n_edges), 2), np.int64)
     face_edges = np.empty(nh, np.int64)
     counts = np.empty(len(edges), np.int32)
     halves = np.empty((len(edges), 2), halves_dtype)
     first = np.concatenate([[0], np.cumsum(n_edges)[:-1]]).tolist()
-    _both([(v0, v1, e0) for (v0, v1), e0 in zip(ranges, first)],
+    on_threads([(v0, v1, e0) for (v0, v1), e0 in zip(ranges, first)],
           lambda v0, v1, e0: _edges_of_buckets(start, half, upper, v0, v1, e0, edges, face_edges, counts, halves))
     return edges, face_edges.reshape(-1, 3), counts, halves
-
-
-def _both(args: list, fn) -> list:
-    """fn(*a) for each a of args (one or two), the second on a thread of its own; results in
-    order. The kernels let go of the GIL."""
-    if len(args) == 1:
-        return [fn(*args[0])]
-    import threading
-    out = [None, None]
-
-    def second():
-        out[1] = fn(*args[1])
-    t = threading.Thread(target=second)
-    t.start()
-    out[0] = fn(*args[0])
-    t.join()
-    return out
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -225,15 +210,16 @@ def _length_with_area(cross, f, two_eps):
 
 
 @numba.njit(cache=True, nogil=True)
-def areas_flips_dihedral(cross, flat, halves, counts, eps, areas, flipped, cos):
-    """Fills areas (F,) = |cross| / 2, flipped (E,) (``topology.winding_flipped``) and cos (E,)
-    (``topology.cos_dihedral`` of ``unit_normal_columns(cross, eps)``, faces of area <= eps
-    flat), with the same bits. cross (F, 3); flat (3F,) the faces' corners."""
-    for f in range(cross.shape[0]):
+def _areas(cross, f0, f1, areas):
+    for f in range(f0, f1):
         x, y, z = cross[f, 0], cross[f, 1], cross[f, 2]
         areas[f] = math.sqrt(x * x + y * y + z * z) * 0.5
+
+
+@numba.njit(cache=True, nogil=True)
+def _flips_dihedral(cross, flat, halves, counts, eps, areas, flipped, cos, e0, e1):
     two_eps = 2 * eps
-    for e in range(halves.shape[0]):
+    for e in range(e0, e1):
         h0, h1 = halves[e, 0], halves[e, 1]
         two = h1 >= 0
         flip = two and flat[h0] == flat[h1]
@@ -257,6 +243,18 @@ def areas_flips_dihedral(cross, flat, halves, counts, eps, areas, flipped, cos):
         cos[e] = c if plain else 1.0
         if counts[e] > 2:
             cos[e] = -1.0
+
+
+def areas_flips_dihedral(cross, flat, halves, counts, eps, areas, flipped, cos):
+    """Fills areas (F,) = |cross| / 2, flipped (E,) (``topology.winding_flipped``) and cos (E,)
+    (``topology.cos_dihedral`` of ``unit_normal_columns(cross, eps)``, faces of area <= eps
+    flat), with the same bits; cross (F, 3), flat (3F,) the faces' corners. Big meshes on two
+    threads (faces, then edges, in halves)."""
+    nf, ne = len(cross), len(halves)
+    split = len(cross) >= PARALLEL_FACES
+    on_threads([(0, nf // 2), (nf // 2, nf)] if split else [(0, nf)], lambda a, b: _areas(cross, a, b, areas))
+    on_threads([(0, ne // 2), (ne // 2, ne)] if split else [(0, ne)],
+          lambda a, b: _flips_dihedral(cross, flat, halves, counts, eps, areas, flipped, cos, a, b))
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

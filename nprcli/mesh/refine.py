@@ -41,6 +41,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return np.where(n > 0, v / np.where(n > 0, n, 1.0), v)
 
 
+PARALLEL_FACES = 50_000  # faces whose errors are found on two threads, from here
 MAX_EDGE_SLOPE = 0.7  # |n·d̂| above this: the normals do not describe a surface through the edge
 
 
@@ -217,10 +218,12 @@ def _face_errors(mesh: Mesh, cn: np.ndarray, camera: Camera, faces: np.ndarray) 
         return np.zeros(0)
     k = _kernels(mesh)
     if k is not None and isinstance(cn, CornerNormals):
-        fwd = camera.rotation[2]
-        return k.face_errors(mesh.vertices, mesh.faces, np.asarray(faces, np.int64), cn.table, cn.label,
-                             mesh.face_edges, mesh.edge_halfedges, camera.eye, fwd, float(camera.focal),
-                             bool(camera.ortho), float(camera.pixel_scale), 1e-12 * mesh.diagonal, MAX_EDGE_SLOPE)
+        ids = np.asarray(faces, np.int64)
+        args = (mesh.vertices, mesh.faces, cn.table, cn.label, mesh.face_edges, mesh.edge_halfedges, camera.eye,
+                camera.rotation[2], float(camera.focal), bool(camera.ortho), float(camera.pixel_scale),
+                1e-12 * mesh.diagonal, MAX_EDGE_SLOPE)
+        parts = jit.on_threads(jit.halves(len(ids), PARALLEL_FACES), lambda a, b: k.face_errors(ids[a:b], *args))
+        return np.concatenate(parts) if len(parts) > 1 else parts[0]
     err = edge_error_px(mesh, cn[faces], camera, faces)
     fe = mesh.face_edges[faces]
     smooth = _smooth_edges(mesh, cn, fe.reshape(-1)).reshape(fe.shape)

@@ -358,13 +358,15 @@ class Pipeline:
         parts = [self.contours] if self.wants("contour") else []
         if any(self.wants(k) for k in ft.EDGE_TYPE_PRIORITY):
             parts.append(self.edge_features)
-        if self.needs_intersections:
-            parts.append(self.intersections)
+        later = []
         if self.draws("suggestive"):
-            parts.append(self.suggestive)
+            later.append(self.suggestive)
         if self.draws("ridge") or self.draws("valley"):
-            parts.append(self.ridges_valleys)
-        return ft.Segments.concat(parts)
+            later.append(self.ridges_valleys)
+        if self.needs_intersections:   # last: it needs only faces and face edges, the rest can go first
+            self._release_surface_caches(keep=("_edge_table",))
+            parts.append(self.intersections)
+        return ft.Segments.concat(parts + later)
 
     @stage
     def chains(self) -> Polylines:
@@ -429,11 +431,12 @@ class Pipeline:
         self.__dict__["_caster_build"] = pool.submit(RayCaster, surface)
         pool.shutdown(wait=False)
 
-    def _release_surface_caches(self) -> None:
-        """Once the segments exist, later stages of a last view rarely ask for the surface's
-        topology (remade if they do): let it go before the BVH's build peaks (big surfaces)."""
-        if self.last_view and "_caster_build" in self.__dict__:
-            self.stats.count("mesh_cache_bytes_released", self.surface.release_caches())
+    def _release_surface_caches(self, keep: tuple[str, ...] = ()) -> None:
+        """Once the curves from the mesh's topology are found, later stages of a last view
+        rarely ask for the surface's topology (remade if they do): let it go before the
+        intersection search or the BVH's build peaks (big surfaces)."""
+        if self.last_view and len(self.surface.faces) >= BACKGROUND_BVH_FACES:
+            self.stats.count("mesh_cache_bytes_released", self.surface.release_caches(keep))
 
     @stage
     def gbuffer(self):

@@ -162,27 +162,28 @@ def _geometric_normals_at(mesh: Mesh, cn, vertex_mask: np.ndarray):
              else k.faces_at_vertices(mesh.faces, vertex_mask))
     f = mesh.faces[touch]
     cross = face_cross(mesh.vertices, f)
-    acc = np.zeros((len(mesh.vertices), 3))
+    at, local = np.unique(f, return_inverse=True)   # the vertices of those faces, and each corner's
+    local = local.reshape(f.shape)
+    acc = np.zeros((len(at), 3))
     for c in range(3):  # the same sums as over every face: other faces add nothing here
-        acc[:, c] = sum(np.bincount(f[:, k], weights=cross[:, c], minlength=len(mesh.vertices)) for k in range(3))
+        acc[:, c] = sum(np.bincount(local[:, j], weights=cross[:, c], minlength=len(at)) for j in range(3))
     length = np.linalg.norm(acc, axis=1, keepdims=True)
-    ok = (length[:, 0] > 0) & vertex_mask
+    ok = (length[:, 0] > 0) & vertex_mask[at]
+    verts = at[ok]
     if isinstance(cn, CornerNormals) and cn.per_vertex:  # the split's own table: rows replaced
-        verts = np.flatnonzero(ok)
-        cn.table[verts] = acc[verts] / length[verts]
+        cn.table[verts] = acc[ok] / length[ok]
         return cn
     if isinstance(cn, CornerNormals):  # one new row per such vertex, its corners relabelled
-        verts = np.flatnonzero(ok)
-        row = np.full(len(mesh.vertices), -1, np.int64)
-        row[verts] = len(cn.table) + np.arange(len(verts))
-        new_row = row[f]                  # only faces at such vertices change
+        row = np.full(len(at), -1, np.int64)
+        row[ok] = len(cn.table) + np.arange(len(verts))
+        new_row = row[local]              # only faces at such vertices change
         label = cn.label                  # the split's own labels: relabelled in place
         label[touch] = np.where(new_row >= 0, new_row, label[touch])
-        table = np.vstack([cn.table, acc[verts] / length[verts]])
+        table = np.vstack([cn.table, acc[ok] / length[ok]])
         return CornerNormals(table, label, np.concatenate([cn.vertex, verts]))
     out = np.array(cn, copy=True)
-    geo = acc[f] / np.where(length > 0, length, 1.0)[f]
-    use = ok[f][..., None]
+    geo = acc[local] / np.where(length > 0, length, 1.0)[local]
+    use = ok[local][..., None]
     out[touch] = np.where(use, geo, out[touch])
     return out
 

@@ -36,12 +36,12 @@ def kern(monkeypatch):
 def _both(monkeypatch, mesh: Mesh, within: bool = True):
     """intersection_segments of mesh with the numpy code, then with the kernels."""
     monkeypatch.setenv("NPR_JIT", "0")
-    jit.used.discard("intersections")
+    before = jit.calls.get("intersections", 0)
     plain = intersection_segments(mesh, within_objects=within)
-    assert "intersections" not in jit.used
+    assert jit.calls.get("intersections", 0) == before
     monkeypatch.setenv("NPR_JIT", "1")
     fast = intersection_segments(mesh, within_objects=within)
-    assert "intersections" in jit.used, "the kernels were not used"
+    assert jit.calls.get("intersections", 0) > before, "the kernels were not used"
     return plain, fast
 
 
@@ -133,6 +133,29 @@ def test_grid_entries_match_numpy(kern, pad):
     assert np.array_equal(want[:, np.lexsort(want[::-1])], got[:, np.lexsort(got[::-1])])
 
 
+@pytest.mark.parametrize("pad", [0.0, 1e-3])
+def test_merged_entries_are_the_sorted_entries(kern, pad):
+    """box_keys and merged_entries give the entries of ``entries`` sorted by key (boxes of one
+    to many cells an axis, many equal keys), with the sentinel after them."""
+    rng = np.random.default_rng(8)
+    n = 5000
+    lo = np.round(rng.uniform(0, 1, (3, n)), 1)
+    hi = lo + np.where(rng.random((3, n)) < 0.02, 0.05, 10 ** rng.uniform(-3, -2, (3, n)))
+    ids = np.flatnonzero(rng.random(n) < 0.7)
+    origin, cell = np.array([-0.1, -0.2, -0.05]), 0.01
+    want_key, want_pay = kern.entries(lo, hi, ids, pad, origin, cell)
+    box_key, meta, count = kern.box_keys(lo, hi, ids, pad, origin, cell)
+    wide = np.flatnonzero(((meta >> kern.META_CODE) & 15) == kern.WIDE)
+    assert 0 < len(wide) < len(ids)
+    wide_key, wide_pay = kern.entries(lo, hi, ids[wide], pad, origin, cell)
+    by, order = np.argsort(wide_key), np.argsort(box_key)
+    key, pay = kern.merged_entries(box_key[order], meta[order], count, wide_key[by], wide_pay[by])
+    assert key[-1] == np.iinfo(np.int64).max and np.all(key[1:] >= key[:-1])
+    got, want = np.stack([key[:-1], pay]), np.stack([want_key, want_pay])
+    assert len(np.unique(key[:-1])) < len(key) - 100, "few equal keys"
+    assert np.array_equal(want[:, np.lexsort(want[::-1])], got[:, np.lexsort(got[::-1])])
+
+
 def _kept(chunks, lo, hi, fv, pad=0.0):
     """(K, 2) sorted unordered pairs of the chunks that the exact phase keeps."""
     out = []
@@ -145,9 +168,9 @@ def _kept(chunks, lo, hi, fv, pad=0.0):
 
 
 def _faces_of_boxes(n, seed):
-    """(3, n) int32 corners: faces sharing vertices with their neighbours in id."""
+    """(n, 3) int32 corners: faces sharing vertices with their neighbours in id."""
     rng = np.random.default_rng(seed)
-    return np.ascontiguousarray(np.stack([np.arange(n), np.arange(n) + 1, rng.integers(0, n, n)]).astype(np.int32))
+    return np.stack([np.arange(n), np.arange(n) + 1, rng.integers(0, n, n)], axis=1).astype(np.int32)
 
 
 @pytest.mark.parametrize("soup", [_soup, _lattice_soup])
@@ -305,7 +328,7 @@ def test_degenerate_faces(monkeypatch):
 def test_no_kernels_for_small_meshes(monkeypatch):
     """Unset NPR_JIT: a small mesh runs the numpy code."""
     monkeypatch.delenv("NPR_JIT", raising=False)
-    jit.used.discard("intersections")
+    before = jit.calls.get("intersections", 0)
     v, f = _soup(300, 40)
     intersection_segments(Mesh.from_objects([RawObject("soup", v, f)]), within_objects=True)
-    assert "intersections" not in jit.used
+    assert jit.calls.get("intersections", 0) == before

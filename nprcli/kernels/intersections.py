@@ -1,7 +1,9 @@
 """Kernels of the intersection search (``nprcli.lines.broad_phase``, ``nprcli.lines.intersections``).
 
-``entries`` makes a level's grid entries in one pass over the boxes (the numpy code makes them
-axis by axis, slot by slot). The entries are sorted by numpy; ``walk`` then walks the same runs
+``box_keys`` and ``merged_entries`` make a level's grid entries sorted (the numpy code makes
+them axis by axis, slot by slot, and sorts them): numpy sorts the boxes by their first
+entry's key, and the entries come from a merge of the boxes' runs in that order, so no array
+of all the unsorted entries, nor their sort order, is ever held. ``walk`` then walks the same runs
 of sorted entries as ``broad_phase._pairs``, but tests each pair as it is found with the
 filters of the exact phase that need no object data (``_boxes_meet``, ``_share_vertex``), so
 the tens of millions of candidate pairs of a big mesh are never stored. The pairs come in
@@ -9,7 +11,7 @@ another order: in a cell, entries pair where their quantized x ranges meet, what
 equal keys sort in, and the caller's output is sorted by face pair, each pair found once.
 
 An entry's box id, low-corner mask and quantized high x travel packed in one int64 (see
-``PAY_*``), so the sort moves one array with the keys, not three.
+``PAY_*``): two arrays an entry, not four.
 """
 
 from __future__ import annotations
@@ -46,28 +48,40 @@ def face_boxes(vertices, faces, lo, hi):
             hi[c, f] = m if (m > x2 or m != m) else x2
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _box_cells(lo, hi, b, pad, origin, cell):
+    """Box b of lo, hi (3, N) grown by pad: its low cell packed as in a sort key, quantized low
+    and high x, and cells an axis less one, as ``broad_phase._entries`` computes them."""
+    packed = np.int64(0)
+    qlo = qhi = np.int64(0)
+    s0 = s1 = s2 = np.int64(0)
+    for c in range(3):
+        fa = ((lo[c, b] - pad) - origin[c]) / cell
+        fb = ((hi[c, b] + pad) - origin[c]) / cell
+        ac, bc = np.floor(fa), np.floor(fb)
+        if c == 0:
+            qlo = np.int64(min(np.floor((fa - ac) * _SCALE), _TOP))
+            qhi = np.int64(min(np.floor((fb - bc) * _SCALE), _TOP))
+            s0 = np.int64(bc - ac)
+        elif c == 1:
+            s1 = np.int64(bc - ac)
+        else:
+            s2 = np.int64(bc - ac)
+        packed |= np.int64(ac) << ((2 - c) * CELL_BITS)
+    return packed << X_BITS, qlo, qhi, s0, s1, s2
+
+
 @numba.njit(cache=True, nogil=True)
 def _cells(lo, hi, ids, pad, origin, cell):
-    """Per box ids[r] of lo, hi (3, N) grown by pad: its low cell packed as in a sort key
-    (N,) int64, quantized low and high x (N,) int64, and cells an axis less one (N, 3), as
-    ``broad_phase._entries`` computes them."""
+    """Per box ids[r] of lo, hi (3, N) grown by pad: (N,) packed low cells, quantized low and
+    high x, and (N, 3) cells an axis less one (see ``_box_cells``)."""
     n = len(ids)
     packed = np.zeros(n, np.int64)
     qlo = np.zeros(n, np.int64)
     qhi = np.zeros(n, np.int64)
     span = np.zeros((n, 3), np.int64)
     for r in range(n):
-        b = ids[r]
-        for c in range(3):
-            fa = ((lo[c, b] - pad) - origin[c]) / cell
-            fb = ((hi[c, b] + pad) - origin[c]) / cell
-            ac, bc = np.floor(fa), np.floor(fb)
-            if c == 0:
-                qlo[r] = np.int64(min(np.floor((fa - ac) * _SCALE), _TOP))
-                qhi[r] = np.int64(min(np.floor((fb - bc) * _SCALE), _TOP))
-            packed[r] |= np.int64(ac) << ((2 - c) * CELL_BITS)
-            span[r, c] = np.int64(bc - ac)
-        packed[r] <<= X_BITS
+        packed[r], qlo[r], qhi[r], span[r, 0], span[r, 1], span[r, 2] = _box_cells(lo, hi, ids[r], pad, origin, cell)
     return packed, qlo, qhi, span
 
 
@@ -97,21 +111,113 @@ def entries(lo, hi, ids, pad, origin, cell):
     return key, pay
 
 
+WIDE = 8   # box_keys' code of a box more than two cells wide along some axis
+META_CODE = X_BITS         # box_keys' meta: box id << META_ID | code << META_CODE | quantized high x
+META_ID = X_BITS + 4
+_OFFSET_KEY = np.array([((dx << (2 * CELL_BITS)) | (dy << CELL_BITS) | dz) << X_BITS
+                        for dz in (0, 1) for dy in (0, 1) for dx in (0, 1)], np.int64)   # slot = dx | dy << 1 | dz << 2
+_SLOT_MASK = np.array([(dx == 0) | (dy == 0) << 1 | (dz == 0) << 2
+                       for dz in (0, 1) for dy in (0, 1) for dx in (0, 1)], np.int64)  # its low-corner mask
+
+
 @numba.njit(cache=True, nogil=True)
-def walk(key, pay, probe_key, probe_pay, same, lo, hi, fv, p, j, stop, out_i, out_j):
+def box_keys(lo, hi, ids, pad, origin, cell):
+    """Per box ids[r] of lo, hi (3, N) grown by pad: the key of its low-corner entry (K,) int64
+    and (K,) int64 meta, ids[r] << META_ID | code << META_CODE | its quantized high x (code:
+    bit c set where it spans two cells along axis c, WIDE where it spans more along some
+    axis); and the count of entries of the boxes that are not wide."""
+    n = len(ids)
+    key = np.empty(n, np.int64)
+    meta = np.empty(n, np.int64)
+    count = 0
+    for r in range(n):
+        packed, qlo, qhi, s0, s1, s2 = _box_cells(lo, hi, ids[r], pad, origin, cell)
+        key[r] = packed + qlo
+        if s0 > 1 or s1 > 1 or s2 > 1:
+            code = WIDE
+        else:
+            code = s0 | (s1 << 1) | (s2 << 2)
+            count += (s0 + 1) * (s1 + 1) * (s2 + 1)
+        meta[r] = (np.int64(ids[r]) << META_ID) | (code << META_CODE) | qhi
+    return key, meta, count
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _fits(code, dx, dy, dz):
+    """Whether a box of ``box_keys``' code has a cell at offset dx, dy, dz (each 0 or 1)."""
+    return code != WIDE and dx <= (code & 1) and dy <= ((code >> 1) & 1) and dz <= (code >> 2)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _next_box(key, meta, slot, r):
+    """The first box from r on (of ``merged_entries``' boxes) with a cell at offset ``slot``,
+    and that entry's key (the int64 maximum past the last)."""
+    n = len(key)
+    dx, dy, dz = slot & 1, (slot >> 1) & 1, slot >> 2
+    while r < n:
+        if _fits((meta[r] >> META_CODE) & 15, dx, dy, dz):
+            return r, (key[r] if dx == 0 else key[r] & _CELL) + _OFFSET_KEY[slot]
+        r += 1
+    return r, np.iinfo(np.int64).max
+
+
+@numba.njit(cache=True, nogil=True)
+def merged_entries(key, meta, count, wide_key, wide_pay):
+    """The grid entries of ``entries``, sorted by key, with a sentinel above every key at the
+    end of the keys (E + 1,): from boxes (key, meta of ``box_keys``) sorted by key, ``count``
+    their entries but the wide boxes', and those (wide_key, wide_pay) sorted already.
+
+    The entries of one slot (one cell offset, dx, dy, dz in 0, 1) of the boxes in key order
+    come in key order too (the offset moves every key alike; the low x, dropped past a box's
+    first x cell, sorts below the cell's next key), so the sorted entries are a merge of
+    eight runs and the wide ones: one sort of the boxes, not of their entries."""
+    total = count + len(wide_key)
+    out_key = np.empty(total + 1, np.int64)
+    pay = np.empty(total, np.int64)
+    big = np.iinfo(np.int64).max
+    at = np.zeros(9, np.int64)     # each run's next box (run 8: the wide entries)
+    head = np.full(9, big)         # each run's next key
+    for slot in range(8):
+        at[slot], head[slot] = _next_box(key, meta, slot, 0)
+    if len(wide_key):
+        head[8] = wide_key[0]
+    for e in range(total):
+        s = 0
+        best = head[0]
+        for t in range(1, 9):   # no branch: which run is next is a coin toss
+            h = head[t]
+            less = h < best
+            s = t if less else s
+            best = h if less else best
+        out_key[e] = best
+        r = at[s]
+        if s == 8:
+            pay[e] = wide_pay[r]
+            at[8] = r + 1
+            head[8] = wide_key[r + 1] if r + 1 < len(wide_key) else big
+            continue
+        m = meta[r]
+        top = (m & _TOP) if (s & 1) == ((m >> META_CODE) & 1) else _TOP
+        pay[e] = ((m >> META_ID) << PAY_ID) | (_SLOT_MASK[s] << PAY_MASK) | top
+        at[s], head[s] = _next_box(key, meta, s, r + 1)
+    out_key[total] = big
+    return out_key, pay
+
+
+@numba.njit(cache=True, nogil=True)
+def walk(key, pay, probe_key, probe_pay, same, lo, hi, pad, fv, p, j, stop, out_i, out_j):
     """The pairs of ``broad_phase._pairs`` whose boxes meet and whose faces share no vertex,
     written to out_i, out_j (C,) int32 from the walk's state (probe p, entry j; j < 0: the
     start of p's run) until they are full or probe ``stop`` is reached.
 
     key (E + 1,) int64 sorted, with a sentinel, pay (E,) int64 (see ``entries``); the probes'
-    likewise (P,), sorted too; same: the probes are the entries. lo, hi (3, N) float64 boxes
-    (grown already) and fv (3, N) int32 corners of the box ids. Returns (pairs written, p, j):
-    p == stop when the walk is done, else the state to go on from."""
+    likewise (P,), sorted too; same: the probes are the entries. lo, hi (3, N) float64 boxes,
+    grown by pad as they are read, and fv (N, 3) corners of the box ids. Returns (pairs
+    written, p, j): p == stop when the walk is done, else the state to go on from."""
     n = 0
     cap = len(out_i)
     count = min(stop, len(probe_key))
     lo0, lo1, lo2, hi0, hi1, hi2 = lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]
-    f0, f1, f2 = fv[0], fv[1], fv[2]
     start = -1   # the first entry of the last probe's cell: the probes come in order
     while p < count:
         pk, pp = probe_key[p], probe_pay[p]
@@ -126,16 +232,17 @@ def walk(key, pay, probe_key, probe_pay, same, lo, hi, fv, p, j, stop, out_i, ou
             j = start
         a = np.uint64(pp >> PAY_ID)   # unsigned: no test for negative indices on each load
         m = pp >> PAY_MASK
-        al0, al1, al2, ah0, ah1, ah2 = lo0[a], lo1[a], lo2[a], hi0[a], hi1[a], hi2[a]
-        a0, a1, a2 = f0[a], f1[a], f2[a]
+        al0, al1, al2 = lo0[a] - pad, lo1[a] - pad, lo2[a] - pad
+        ah0, ah1, ah2 = hi0[a] + pad, hi1[a] + pad, hi2[a] + pad
+        a0, a1, a2 = fv[a, 0], fv[a, 1], fv[a, 2]
         while key[j] <= lim:   # the sentinel ends every run
             q = pay[j]
             b = np.uint64(q >> PAY_ID)
             # tests without branches: each outcome is a coin toss, a missed guess costs more than the loads
             ok = ((m | (q >> PAY_MASK)) & 7) == 7
-            ok &= (al0 <= hi0[b]) & (lo0[b] <= ah0) & (al1 <= hi1[b]) & (lo1[b] <= ah1)
-            ok &= (al2 <= hi2[b]) & (lo2[b] <= ah2)
-            v0, v1, v2 = f0[b], f1[b], f2[b]
+            ok &= (al0 <= hi0[b] + pad) & (lo0[b] - pad <= ah0) & (al1 <= hi1[b] + pad) & (lo1[b] - pad <= ah1)
+            ok &= (al2 <= hi2[b] + pad) & (lo2[b] - pad <= ah2)
+            v0, v1, v2 = fv[b, 0], fv[b, 1], fv[b, 2]
             ok &= (a0 != v0) & (a1 != v0) & (a2 != v0) & (a0 != v1) & (a1 != v1) & (a2 != v1)   # no shared vertex
             ok &= (a0 != v2) & (a1 != v2) & (a2 != v2)
             if ok:
@@ -148,7 +255,6 @@ def walk(key, pay, probe_key, probe_pay, same, lo, hi, fv, p, j, stop, out_i, ou
         p += 1
         j = -1
     return n, p, j
-
 
 
 @numba.njit(cache=True, nogil=True)

@@ -49,13 +49,28 @@ def min_base(lo: np.ndarray, hi: np.ndarray) -> float:
 
 
 def box_levels(lo: np.ndarray, hi: np.ndarray, base: float, pad: float = 0.0) -> np.ndarray:
-    """(N,) int level of each box (lo, hi (3, N)) grown by pad: the smallest L >= 0 with
-    extent <= base * 2 ** L."""
-    ext = np.maximum(np.maximum(hi[0] - lo[0], hi[1] - lo[1]), hi[2] - lo[2]) + 2 * pad
+    """(N,) int8 level of each box (lo, hi (3, N)) grown by pad: the smallest L >= 0 with
+    extent <= base * 2 ** L (the extent of the grown corners, hi + pad - (lo - pad))."""
+    ext, side = np.empty(lo.shape[1]), np.empty(lo.shape[1])
+    for c in range(3):
+        out = ext if c == 0 else side
+        if pad:
+            np.add(hi[c], pad, out=out)
+            out -= lo[c] - pad
+        else:
+            np.subtract(hi[c], lo[c], out=out)
+        if c:
+            np.maximum(ext, side, out=ext)
+    np.maximum(ext, 1e-300, out=side)
+    side /= base
     with np.errstate(divide="ignore"):
-        lev = np.ceil(np.log2(np.maximum(ext, 1e-300) / base))
-    lev = np.clip(lev, 0, MAX_LEVEL).astype(np.int64)
-    lev += ext > base * np.exp2(lev)    # log2 rounding: a box must fit its level's cell
+        np.log2(side, out=side)
+    np.ceil(side, out=side)
+    np.clip(side, 0, MAX_LEVEL, out=side)
+    lev = side.astype(np.int8)
+    np.exp2(side, out=side)
+    side *= base
+    lev += ext > side    # log2 rounding: a box must fit its level's cell
     return lev
 
 
@@ -144,7 +159,7 @@ def _sorted(key, owner, mask, qhi):
     """The entries sorted by key; the keys (E + 1,) end with a sentinel above every key."""
     order = np.argsort(key)
     out = np.empty(len(key) + 1, np.int64)
-    np.take(key, order, out=out[:-1])
+    np.take(key, order, out=out[:-1], mode="clip")   # not "raise", which takes into a buffer first
     out[-1] = np.iinfo(np.int64).max
     del key                   # one array at a time: the unsorted one is freed before the next
     owner = owner[order]
@@ -194,22 +209,38 @@ def _occupied_near(key: np.ndarray, probe_key: np.ndarray) -> np.ndarray:
     return around[pos] == probe_key
 
 
-def _smoothed(lo, lev, origin, extent):
+def _smoothed(lo, lev, origin, extent, pad=0.0):
     """Levels raised by one where most boxes of their neighbourhood (one of BLOCKS ** 3 blocks
     over the scene) sit one level up: a surface whose faces straddle a level boundary is then
     hashed at one level, with no probing across levels (a box may sit above its own level,
-    never below). extent: the scene's largest side."""
+    never below). extent: the scene's largest side; the boxes' low corners are lo - pad."""
     top = int(lev.max())
     if top == 0:
         return lev
     size = extent / BLOCKS * (1 + 1e-9)
-    block = np.zeros(len(lev), np.int64)
+    block = np.zeros(len(lev), np.int32)   # BLOCKS ** 3 blocks
+    x = np.empty(len(lev))
     for c in range(3):
-        block = block * BLOCKS + np.clip(((lo[c] - origin[c]) / size).astype(np.int64), 0, BLOCKS - 1)
-    table = np.bincount(block * (top + 1) + lev, minlength=BLOCKS ** 3 * (top + 1)).reshape(-1, top + 1)
-    cum = np.cumsum(table, axis=1)
-    usual = np.argmax(cum >= SMOOTH_SHARE * cum[:, -1:], axis=1)    # most boxes of a block are at most here
-    return np.maximum(lev, np.minimum(usual[block], lev + 1))
+        if pad:
+            np.subtract(lo[c], pad, out=x)
+            x -= origin[c]
+        else:
+            np.subtract(lo[c], origin[c], out=x)
+        x /= size
+        a = x.astype(np.int64)
+        np.clip(a, 0, BLOCKS - 1, out=a)
+        block *= BLOCKS
+        block += a
+        del a
+    del x
+    table = np.bincount(block.astype(np.int64) * (top + 1) + lev, minlength=BLOCKS ** 3 * (top + 1))
+    cum = np.cumsum(table.reshape(-1, top + 1), axis=1)
+    usual = np.argmax(cum >= SMOOTH_SHARE * cum[:, -1:], axis=1).astype(np.int8)   # most boxes of a block: at most here
+    up = usual[block]
+    del block
+    np.minimum(up, lev + 1, out=up)
+    np.maximum(lev, up, out=up)
+    return up
 
 
 def _capped(lo, hi, lev, base, origin, pad):
@@ -255,20 +286,27 @@ def _numpy_steps(lo, hi, pad, origin):
 def _kernel_steps(kern, lo, hi, pad, origin, corners):
     """:func:`_numpy_steps` done by the intersections kernels ``kern`` (see ``nprcli.jit``):
     rest is one int64 payload an entry, the probes are sorted too, and ``pairs`` yields only
-    the pairs whose boxes meet and whose faces (corners (3, N) int32 vertex ids) share no
-    vertex, in another order."""
+    the pairs whose boxes meet and whose faces (corners (N, 3) vertex ids) share no vertex, in
+    another order."""
     lo, hi, origin = np.ascontiguousarray(lo), np.ascontiguousarray(hi), np.ascontiguousarray(origin, np.float64)
-    grown = (lo - pad, hi + pad) if pad else (lo, hi)
-    corners = np.ascontiguousarray(corners, np.int32)
+    corners = np.ascontiguousarray(corners)
+    pad = float(pad)
 
     def grid(ids, cell):
-        key, pay = kern.entries(lo, hi, ids, float(pad), origin, float(cell))
+        """Sorted entries (a merge of the boxes' runs: see the kernels), made with no array of
+        the unsorted entries and no sort order of them."""
+        key, meta, count = kern.box_keys(lo, hi, ids, pad, origin, float(cell))
         order = np.argsort(key)
-        out = np.empty(len(key) + 1, np.int64)
-        np.take(key, order, out=out[:-1])
-        out[-1] = np.iinfo(np.int64).max
-        del key
-        return out, pay[order]
+        key, meta = key[order], meta[order]   # one at a time: each unsorted one is freed at once
+        del order
+        wide = np.flatnonzero(((meta >> kern.META_CODE) & 15) == kern.WIDE)
+        if len(wide):   # few: their entries are made and sorted apart
+            wide_key, wide_pay = kern.entries(lo, hi, meta[wide] >> kern.META_ID, pad, origin, float(cell))
+            by = np.argsort(wide_key)
+            wide_key, wide_pay = wide_key[by], wide_pay[by]
+        else:
+            wide_key = wide_pay = np.zeros(0, np.int64)
+        return kern.merged_entries(key, meta, count, wide_key, wide_pay)
 
     def probes(ids, cell):   # sorted too: the walk finds each probe's cell from the last one's
         key, pay = grid(ids, cell)
@@ -278,7 +316,7 @@ def _kernel_steps(kern, lo, hi, pad, origin, corners):
         """One chunk of the walk of probes state[0] .. state[2] (state[1]: the entry it is at),
         state moved on."""
         out_i, out_j = np.empty(TESTED_CHUNK, np.int32), np.empty(TESTED_CHUNK, np.int32)
-        n, state[0], state[1] = kern.walk(key, pay, probe_key, probe_pay, same, *grown, corners, *state,
+        n, state[0], state[1] = kern.walk(key, pay, probe_key, probe_pay, same, lo, hi, pad, corners, *state,
                                           out_i, out_j)
         return out_i[:n], out_j[:n]
 
@@ -311,34 +349,34 @@ def candidate_pairs(lo: np.ndarray, hi: np.ndarray, base: float, origin: np.ndar
 
     ``base``: level-0 cell size, at least :func:`min_base`; ``origin`` (3,): a cell or more
     below every box. With ``kern`` (the intersections kernels, see ``nprcli.jit``) and
-    ``corners`` (3, N), the vertex ids of each box's face: only the pairs whose boxes overlap
+    ``corners`` (N, 3), the vertex ids of each box's face: only the pairs whose boxes overlap
     and whose faces share no vertex, in another order."""
     if lo.shape[1] < 2:
         return
     grid, probes, pairs = _numpy_steps(lo, hi, pad, origin) if kern is None else \
         _kernel_steps(kern, lo, hi, pad, origin, corners)
     lev = box_levels(lo, hi, base, pad)
-    lev = _capped(lo, hi, _smoothed(lo, lev, origin, float((hi.max(axis=1) - origin).max())), base, origin, pad)
-    order = np.argsort(lev, kind="stable")
-    top = int(lev.max())
-    bounds = np.searchsorted(lev[order], np.arange(top + 2))
-    for m in range(top + 1):
-        here = order[bounds[m]:bounds[m + 1]]
-        if len(here) == 0:
-            continue
+    extent = float((hi.max(axis=1) + pad - origin).max())
+    lev = _capped(lo, hi, _smoothed(lo, lev, origin, extent, pad), base, origin, pad)
+    counts = np.bincount(lev)
+    for m in np.flatnonzero(counts):
+        here = np.flatnonzero(lev == m)   # boxes of one level (in any order: the pairs do not depend on it)
         cell = base * 2.0 ** m
         key, rest = grid(here, cell)
+        del here
         yield from pairs(key, rest, key[:-1], rest, True)
-        finer = order[:bounds[m]]
-        if len(finer) == 0:
+        if counts[:m].sum() == 0:
             del key, rest   # before the next level's entries are made
             continue
-        if 8 * len(here) < len(finer):   # few coarse boxes: only the finer ones near them
+        finer = np.flatnonzero(lev < m)
+        if 8 * counts[m] < len(finer):   # few coarse boxes: only the finer ones near them
             a = [np.floor((lo[c][finer] - pad - origin[c]) / cell).astype(np.int64) for c in range(3)]
             packed = (a[0] << (2 * CELL_BITS)) | (a[1] << CELL_BITS) | a[2]
             finer = finer[_occupied_near(key, packed)]
-        yield from pairs(key, rest, *probes(finer, cell), False)
-        del key, rest
+        probe_key, probe_rest = probes(finer, cell)
+        del finer
+        yield from pairs(key, rest, probe_key, probe_rest, False)
+        del key, rest, probe_key, probe_rest
 
 
 def cross_candidate_pairs(lo: np.ndarray, hi: np.ndarray, side: np.ndarray, base: float, origin: np.ndarray,

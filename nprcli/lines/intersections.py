@@ -259,49 +259,68 @@ def _search_faces(mesh, order, offsets, obj_lo, obj_hi, searched, lo, hi):
     return np.flatnonzero(need), (slice(None) if used.all() else np.flatnonzero(used))
 
 
+def _median_extent(lo, hi, used) -> float:
+    """The median of the longest sides of the boxes lo, hi (3, F) of faces ``used`` (1 for none),
+    with one array of the sides at a time."""
+    ext, side = np.subtract(hi[0], lo[0]), np.empty(lo.shape[1])
+    for c in (1, 2):
+        np.maximum(ext, np.subtract(hi[c], lo[c], out=side), out=ext)
+    del side
+    ext = ext[used]
+    return 1.0 * float(np.median(ext, overwrite_input=True)) if len(ext) else 1.0
+
+
 def _between_objects(lo, hi, ids, order, offsets, obj_lo, obj_hi, cell, origin, skip, fv, kern):
-    """Yield candidate pairs (local indices into ids, faces of different objects) for every
-    pair of objects whose boxes overlap, but those with both objects in ``skip`` (n_obj,),
-    from the faces inside that overlap. With ``kern`` (see ``nprcli.jit``), only those whose
-    boxes meet and whose faces (fv (3, K) corners) share no vertex."""
+    """Yield candidate pairs (local indices into ids, faces of different objects; ids None:
+    every face, local index = face id) for every pair of objects whose boxes overlap, but
+    those with both objects in ``skip`` (n_obj,), from the faces inside that overlap. With
+    ``kern`` (see ``nprcli.jit``), only those whose boxes meet and whose faces (fv (K, 3)
+    corners) share no vertex."""
     overlap = np.all((obj_lo[:, None] <= obj_hi[None]) & (obj_lo[None] <= obj_hi[:, None]), axis=2)
     overlap &= ~(skip[:, None] & skip[None, :])
-    local = np.full(len(order), -1)
-    local[ids] = np.arange(len(ids))
+    local = None
+    if ids is not None:
+        local = np.full(len(order), -1)
+        local[ids] = np.arange(len(ids))
     for a, b in zip(*np.nonzero(np.triu(overlap, 1))):
         olo, ohi = np.maximum(obj_lo[a], obj_lo[b]), np.minimum(obj_hi[a], obj_hi[b])
         sides = []
         for k in (a, b):
-            r = local[order[offsets[k]:offsets[k + 1]]]
-            r = r[r >= 0]   # ids holds every face inside an overlap
+            r = order[offsets[k]:offsets[k + 1]]
+            if local is not None:
+                r = local[r]
+                r = r[r >= 0]   # ids holds every face inside an overlap
             inside = np.ones(len(r), bool)
             for c in range(3):
                 inside &= (lo[c][r] <= ohi[c]) & (hi[c][r] >= olo[c])
             sides.append(r[inside])
         sel = np.concatenate(sides)
         side = np.arange(len(sel)) >= len(sides[0])
-        corners = fv[:, sel] if kern is not None else None
+        corners = fv[sel] if kern is not None else None
         for i, j in cross_candidate_pairs(lo[:, sel], hi[:, sel], side, cell, origin, corners, kern):
             yield sel[i], sel[j]
 
 
-def _candidates(lo, hi, lo_pad, hi_pad, ids, local_obj, searched, order, offsets, obj_lo, obj_hi, cell, origin,
-                fv, kern):
-    """Yield candidate pairs (local indices into ids): inside and between the searched objects
-    from one grid of their faces (boxes grown by the pad), and between any other two objects
-    from the faces inside their boxes' overlap. With ``kern`` (see ``nprcli.jit``), only those
-    whose boxes (grown by the pad inside searched objects) meet and whose faces (fv (3, K)
-    corners) share no vertex."""
+def _candidates(lo, hi, pad, ids, local_obj, searched, order, offsets, obj_lo, obj_hi, cell, origin, fv, kern):
+    """Yield candidate pairs (local indices into ids, or face ids when ids is None): inside and
+    between the searched objects from one grid of their faces (boxes grown by the pad), and
+    between any other two objects (order not None: there are others) from the faces inside
+    their boxes' overlap. With ``kern`` (see ``nprcli.jit``), only those whose boxes (grown
+    by the pad inside searched objects) meet and whose faces (fv (K, 3) corners) share no
+    vertex."""
     if searched.any():
         mine = searched[local_obj]
         if mine.all():
-            yield from candidate_pairs(lo_pad, hi_pad, cell, origin, corners=fv, kern=kern)
+            del mine
+            yield from candidate_pairs(lo, hi, cell, origin, pad, corners=fv, kern=kern)
         else:
             sub = np.flatnonzero(mine)
-            corners = fv[:, sub] if kern is not None else None
-            for i, j in candidate_pairs(lo_pad[:, sub], hi_pad[:, sub], cell, origin, corners=corners, kern=kern):
+            del mine
+            corners = fv[sub] if kern is not None else None
+            for i, j in candidate_pairs(lo[:, sub], hi[:, sub], cell, origin, pad, corners=corners, kern=kern):
                 yield sub[i], sub[j]
-    if lo is not None:
+            del sub, corners
+    if order is not None:
         yield from _between_objects(lo, hi, ids, order, offsets, obj_lo, obj_hi, cell, origin, searched, fv, kern)
 
 
@@ -330,22 +349,32 @@ def _overlapped(work, chunks, ahead: int = 2):
             yield waiting.popleft().result()
 
 
-def _boxes_meet(lo, hi, i, j):
-    """(K,) True where boxes i and j overlap. lo, hi: (3, N) coordinates, one row an axis."""
-    ok = lo[0][i] <= hi[0][j]
-    ok &= lo[0][j] <= hi[0][i]
-    for c in (1, 2):
-        ok &= lo[c][i] <= hi[c][j]
-        ok &= lo[c][j] <= hi[c][i]
+def _boxes_meet(lo, hi, i, j, pad: float = 0.0):
+    """(K,) True where boxes i and j, grown by pad, overlap. lo, hi: (3, N) coordinates, one
+    row an axis."""
+    ok = None
+    for c in range(3):
+        li, lj, hi_, hj = lo[c][i], lo[c][j], hi[c][i], hi[c][j]
+        if pad:   # as the grown corners lo - pad, hi + pad would compare
+            li -= pad
+            lj -= pad
+            hi_ += pad
+            hj += pad
+        meet = li <= hj
+        meet &= lj <= hi_
+        if ok is None:
+            ok = meet
+        else:
+            ok &= meet
     return ok
 
 
 def _share_vertex(fv, i, j):
-    """(K,) True where faces i and j (rows of fv (3, N), one row a corner) share a vertex."""
-    a0, a1, a2 = fv[0][i], fv[1][i], fv[2][i]
+    """(K,) True where faces i and j (rows of fv (N, 3), one column a corner) share a vertex."""
+    a0, a1, a2 = fv[i, 0], fv[i, 1], fv[i, 2]
     out = np.zeros(len(i), bool)
     for c in range(3):
-        b = fv[c][j]
+        b = fv[j, c]
         out |= (a0 == b) | (a1 == b) | (a2 == b)
     return out
 
@@ -373,27 +402,31 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
     has_copy = np.zeros(n_obj, bool)
     has_copy[[r for k, r in enumerate(copy_of) if r != k]] = True
     ids, used = _search_faces(mesh, order, offsets, obj_lo, obj_hi, searched, lo, hi)
-    ext = np.maximum(np.maximum(hi[0] - lo[0], hi[1] - lo[1]), hi[2] - lo[2])[used]
-    cell = 1.0 * float(np.median(ext)) if len(ext) else 1.0
+    cell = _median_extent(lo, hi, used)
+    del used
     cell = max(cell, mesh.diagonal * 1e-9)
     # one object's boxes a little larger: a copy's rounding cannot add a pair
     pad = 1e-6 * max(cell, 2.0 * float((mesh.bounds[1] - mesh.bounds[0]).max()) / (1 << 20))
     cell = max(cell, min_base(mesh.bounds[0], mesh.bounds[1]))
-    del ext
     origin = mesh.bounds[0] - cell  # cell coordinates from 1 on
     whole = len(ids) == len(fo)           # ids is every face: local index = face id
-    if not whole:
-        lo, hi = lo[:, ids], hi[:, ids]   # local: column r is face ids[r]
     faces = mesh.faces
-    fv = np.ascontiguousarray(faces[ids].T.astype(np.int32 if len(mesh.vertices) < 2 ** 31 else np.int64))
-    if fv.dtype != np.int32:   # the kernels' walk takes int32 corners
+    small = len(mesh.vertices) < 2 ** 31
+    if whole:
+        ids, fv, local_obj = None, faces, fo   # (N, 3) corners: the faces themselves
+    else:
+        lo, hi = lo[:, ids], hi[:, ids]   # local: column r is face ids[r]
+        fv = np.empty((len(ids), 3), np.int32 if small else np.int64)
+        for c in range(3):
+            fv[:, c] = faces[:, c][ids]
+        local_obj = fo[ids]
+    if not small:   # the kernels' walk writes int32 box ids
         kern = None
     # the kernels' first step of the exact test repeats numpy's float64 operations
     vertices = mesh.vertices if kern is not None and mesh.vertices.dtype == np.float64 else None
-    local_obj = fo[ids]
     position = None
     if has_copy.any():   # each face's index among its object's faces
-        position = np.empty(len(fo), np.int64)
+        position = np.empty(len(fo), np.int32 if len(fo) < 2 ** 31 else np.int64)
         position[order] = np.arange(len(fo)) - np.repeat(offsets[:-1], np.diff(offsets))
     parts_p, parts_k, parts_a, parts_b = [], [], [], []
     unsafe_o, unsafe_i, unsafe_j = [], [], []   # per searched object with copies: pairs a copy must re-test
@@ -406,22 +439,19 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
         parts_b.append(fb)
 
     within = bool(searched.any())
-    if within:   # the boxes pairs inside one object are hashed and tested with
-        if n_obj == 1:   # no others: grown in place
-            lo -= pad
-            hi += pad
-            lo_pad, hi_pad, lo, hi = lo, hi, None, None
-        else:
-            lo_pad, hi_pad = lo - pad, hi + pad
+    grow = pad if within else 0.0   # the boxes pairs inside one object are hashed and tested with
 
     def narrow(i, j):
         """The exact test of one chunk of candidates: (p, keys, fa, fb) and its unsafe pairs."""
         if kern is None:   # the kernels' walk has dropped the pairs these drop, and of one object those apart
             # the grid pairs boxes whose x ranges meet: a y test first drops most of the others
             # (every test below implies it), then neighbours, most of what is left on a surface
-            bl, bh = (lo_pad, hi_pad) if lo_pad is not None else (lo, hi)
-            keep = bl[1][i] <= bh[1][j]
-            keep &= bl[1][j] <= bh[1][i]
+            if grow:
+                keep = lo[1][i] - grow <= hi[1][j] + grow
+                keep &= lo[1][j] - grow <= hi[1][i] + grow
+            else:
+                keep = lo[1][i] <= hi[1][j]
+                keep &= lo[1][j] <= hi[1][i]
             i, j = i[keep], j[keep]
             keep = ~_share_vertex(fv, i, j)
             i, j = i[keep], j[keep]
@@ -429,7 +459,7 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
             oi = local_obj[i]
             same = oi == local_obj[j]
             if within:
-                keep = (~same | searched[oi]) & _boxes_meet(lo_pad, hi_pad, i, j)
+                keep = (~same | searched[oi]) & _boxes_meet(lo, hi, i, j, pad)
                 keep[keep] = same[keep] | _boxes_meet(lo, hi, i[keep], j[keep])
             else:
                 keep = ~same & _boxes_meet(lo, hi, i, j)
@@ -437,7 +467,7 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
         else:
             same = True
             if kern is None:
-                keep = _boxes_meet(lo_pad, hi_pad, i, j)
+                keep = _boxes_meet(lo, hi, i, j, pad)
                 i, j = i[keep], j[keep]
         fi, fj = (i.astype(np.int64), j.astype(np.int64)) if whole else (ids[i], ids[j])
         fi, fj = np.minimum(fi, fj), np.maximum(fi, fj)
@@ -466,12 +496,13 @@ def intersection_segments(mesh: Mesh, within_objects: bool = False) -> tuple[Seg
             unsafe_i.append(unsafe[1])
             unsafe_j.append(unsafe[2])
 
-    if not within:
-        lo_pad = hi_pad = None
-    chunks = _candidates(lo, hi, lo_pad, hi_pad, ids, local_obj, searched, order, offsets, obj_lo, obj_hi,
-                         cell, origin, fv, kern)   # one chunk at a time: memory stays bounded
+    if n_obj == 1:
+        order = None   # no other objects: no pairs between objects, no copies
+    chunks = _candidates(lo, hi, pad, ids, local_obj, searched, order, offsets, obj_lo, obj_hi, cell, origin, fv,
+                         kern)   # one chunk at a time: memory stays bounded
     for result in _overlapped(narrow, chunks):
         collect(result)
+    chunks = lo = hi = fv = local_obj = None   # the boxes are done with: freed before the copies' tests
     if position is not None:
         uo, ui, uj = (np.concatenate(x + [np.zeros(0, np.int64)]) for x in (unsafe_o, unsafe_i, unsafe_j))
         by = np.argsort(uo, kind="stable")

@@ -265,3 +265,24 @@ def test_sweep_candidates_same(monkeypatch, seed):
     assert len(x[0]) > 10_000
     assert_same(x, y)
     assert_same(*both(monkeypatch, lambda: sweep.find_intersections(a, b, 1e-6)))
+
+
+def test_object_bounds_same(monkeypatch):
+    """Per-object bounds from the face boxes (twelve spheres)."""
+    from nprcli.lines import intersections as I
+    from nprcli.mesh.load import RawObject
+    from tests.support import icosphere
+    rng = np.random.default_rng(2)
+    objects = []
+    for k in range(12):
+        s = icosphere(2, radius=0.2 + rng.random(), centre=rng.normal(size=3))
+        objects.append(RawObject(f"s{k}", np.asarray(s.vertices), np.asarray(s.faces, np.int64)))
+    mesh = Mesh.from_objects(objects)
+
+    def run():
+        order, offsets, present, _ = I._object_faces(mesh)
+        lo, hi = I._face_boxes(mesh, None)
+        return I._object_bounds(mesh, order, offsets, present, lo, hi)
+    a, b = both(monkeypatch, run)
+    assert len(a[0]) > 10
+    assert_same(a, b)

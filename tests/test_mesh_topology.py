@@ -64,9 +64,12 @@ def test_stable_order_is_argsort():
     assert np.array_equal(order, np.argsort(keys, kind="stable")) and np.array_equal(sk, np.sort(keys))
 
 
+@pytest.mark.parametrize("jit", ["0", "1"])
 @pytest.mark.parametrize("blocks", [2048, 0])
-def test_splice_is_delete_then_insert(monkeypatch, blocks):
-    """Block copies (few changes) and masks (many) give the rows np.delete and np.insert give."""
+def test_splice_is_delete_then_insert(monkeypatch, blocks, jit):
+    """Block copies (few changes) and masks or the compiled row runs (many) give the rows
+    np.delete and np.insert give, for rows of any width and dtype."""
+    monkeypatch.setenv("NPR_JIT", jit)
     monkeypatch.setattr(topology, "BLOCKS", blocks)
     if blocks == 0:   # masks always, whatever the size
         monkeypatch.setattr(topology, "BLOCK_BYTES", 1 << 62)
@@ -82,6 +85,10 @@ def test_splice_is_delete_then_insert(monkeypatch, blocks):
         for pos, row in zip(at, rows):   # ascending positions in the result
             want = np.insert(want, pos, row, axis=0)
         assert np.array_equal(topology.splice(src, drop, at, rows), want)
+        for dt in (np.float64, np.int32, bool):   # 1D and other widths too
+            s1, w1 = src[:, 0].astype(dt), want[:, 0].astype(dt)
+            got = topology.splice(s1, drop, at, rows[:, 0].astype(dt))
+            assert got.dtype == w1.dtype and np.array_equal(got, w1)
 
 
 @pytest.fixture(params=["numpy", "compiled"])

@@ -289,3 +289,16 @@ def straddling(vertices, faces, fa, fb, out):
         nb0, nb1, nb2 = _normal(vertices, b[0], b[1], b[2])
         out[k] = (na0 != 0 or na1 != 0 or na2 != 0) and (nb0 != 0 or nb1 != 0 or nb2 != 0) \
             and _sides(vertices, b, a[0], na0, na1, na2) and _sides(vertices, a, b[0], nb0, nb1, nb2)
+
+
+@numba.njit(cache=True, nogil=True)
+def object_bounds(face_object, face_lo, face_hi, lo, hi):
+    """lo, hi (n_obj, 3) lowered and raised to every face box (3, F) of each object: the
+    objects' bounds, as ``intersections._object_bounds`` takes them from the face boxes."""
+    for f in range(face_object.shape[0]):
+        k = face_object[f]
+        for c in range(3):
+            if face_lo[c, f] < lo[k, c]:
+                lo[k, c] = face_lo[c, f]
+            if face_hi[c, f] > hi[k, c]:
+                hi[k, c] = face_hi[c, f]

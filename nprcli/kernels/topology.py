@@ -390,3 +390,27 @@ def sign_changes(values, label):
             out[n] = f
             n += 1
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def splice_rows(src, drop, at, out):
+    """``topology.splice`` on rows of bytes (N, W) uint8: out gets src's rows but ``drop``
+    (ascending), in order, in the rows that are not ``at`` (ascending; filled by the caller)."""
+    n_out, n_at, n_drop = out.shape[0], at.shape[0], drop.shape[0]
+    i = d = a = o = 0
+    while o < n_out:
+        if a < n_at and at[a] == o:
+            a += 1
+            o += 1
+            continue
+        while d < n_drop and drop[d] == i:
+            i += 1
+            d += 1
+        run = n_out - o
+        if a < n_at:
+            run = min(run, at[a] - o)
+        if d < n_drop:
+            run = min(run, drop[d] - i)
+        out[o:o + run] = src[i:i + run]
+        i += run
+        o += run

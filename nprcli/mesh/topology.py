@@ -341,6 +341,11 @@ BLOCK_BYTES = 1200  # ... or at most one piece per this many bytes of the array 
                     # 1.2 us of Python, a mask pass about 1 ns a byte: 5k-20k pieces of a 2.2M-edge table)
 
 
+def _kernels(size: int):
+    from nprcli import jit
+    return jit.kernels("topology", size)
+
+
 def splice(src: np.ndarray, drop: np.ndarray, at: np.ndarray | None = None, rows: np.ndarray | None = None,
            out: np.ndarray | None = None) -> np.ndarray:
     """``src`` (N, ...) without the rows ``drop`` (ascending ids), with ``rows`` (K, ...) put
@@ -350,7 +355,13 @@ def splice(src: np.ndarray, drop: np.ndarray, at: np.ndarray | None = None, rows
     n_c = len(src) - len(drop)
     if out is None:
         out = np.empty((n_c + len(at),) + src.shape[1:], src.dtype)
-    if len(drop) + len(at) > max(BLOCKS, src.nbytes // BLOCK_BYTES):
+    many = len(drop) + len(at) > max(BLOCKS, src.nbytes // BLOCK_BYTES)
+    k = _kernels(len(src)) if many and len(src) and len(out) and src.flags.c_contiguous and out.flags.c_contiguous \
+        else None
+    if k is not None:   # one pass of row runs, on the rows' bytes
+        k.splice_rows(src.reshape(len(src), -1).view(np.uint8), np.asarray(drop, np.int64),
+                      np.asarray(at, np.int64), out.reshape(len(out), -1).view(np.uint8))
+    elif many:
         kept = np.ones(len(src), bool)
         kept[drop] = False
         slot = np.zeros(len(out), bool)

@@ -186,7 +186,7 @@ def test_contour_faces_and_segments_same(monkeypatch, ortho):
         mesh.view_memo.corner_view_dot = None
         d = corner_view_dot(mesh, cn, camera)
         seg = contour_segments(mesh, cn, camera)
-        return d.changing(), seg.p, seg.normal, seg.face, seg.keys, seg.front
+        return d.changing(), d.values, seg.p, seg.normal, seg.face, seg.keys, seg.front
     a, b = both(monkeypatch, run)
     assert len(a[0]) > 100
     assert_same(a, b)
@@ -286,3 +286,31 @@ def test_object_bounds_same(monkeypatch):
     a, b = both(monkeypatch, run)
     assert len(a[0]) > 10
     assert_same(a, b)
+
+
+def test_check_arrays_flags_each_problem():
+    from nprcli.kernels import clean as K
+    from nprcli.mesh.load import MAX_COORD
+    v = np.random.default_rng(1).normal(size=(50, 3))
+    f = np.random.default_rng(2).integers(0, 50, size=(80, 3))
+    assert K.check_arrays(v, f, MAX_COORD) == (True, True, True)
+    for bad, want in ((np.nan, (False, True, True)), (np.inf, (False, True, True)),
+                      (2 * MAX_COORD, (True, False, True))):
+        w = v.copy()
+        w[7, 1] = bad
+        assert K.check_arrays(w, f, MAX_COORD) == want
+    for index in (-1, 50):
+        g = f.copy()
+        g[3, 2] = index
+        assert K.check_arrays(v, g, MAX_COORD) == (True, True, False)
+
+
+def test_bad_big_model_names_the_problem(monkeypatch, tmp_path):
+    """With the compiled check (NPR_JIT=1), a NaN still gets numpy's one-line message."""
+    from nprcli import load
+    from nprcli.errors import NprError
+    monkeypatch.setenv("NPR_JIT", "1")
+    p = tmp_path / "nan.obj"
+    p.write_text("v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n")
+    with pytest.raises(NprError, match="NaN or infinite"):
+        load(p)

@@ -10,6 +10,8 @@ hash table on the rows themselves (exact, in first-seen order).
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -393,3 +395,24 @@ def orient_walk(f0: np.ndarray, f1: np.ndarray, same: np.ndarray, nf: int):
     start, dst, par = _links(np.ascontiguousarray(f0, dtype=np.int64), np.ascontiguousarray(f1, dtype=np.int64),
                              np.ascontiguousarray(same, dtype=np.int8), nf)
     return _walk(start, dst, par, nf)
+
+
+@numba.njit(cache=True, nogil=True)
+def check_arrays(vertices, faces, max_coord):
+    """(all coordinates finite, none beyond ±max_coord, every face index in range): the
+    three tests of ``load._validate`` in one pass over each array."""
+    finite = in_range = True
+    for i in range(vertices.shape[0]):
+        for c in range(3):
+            x = vertices[i, c]
+            if not math.isfinite(x):
+                finite = False
+            elif abs(x) > max_coord:
+                in_range = False
+    n = vertices.shape[0]
+    indices = True
+    for f in range(faces.shape[0]):
+        for k in range(3):
+            if faces[f, k] < 0 or faces[f, k] >= n:
+                indices = False
+    return finite, in_range, indices

@@ -414,3 +414,19 @@ def splice_rows(src, drop, at, out):
         out[o:o + run] = src[i:i + run]
         i += run
         o += run
+
+
+@numba.njit(cache=True, nogil=True)
+def group_view_dots(table, vertex, vertices, eye, forward, ortho):
+    """(G,) d = n · (C - x) of each corner group (normal table[g], at vertex[g]), or n · -forward
+    orthographic: ``Camera.view_dot`` of the groups, the same bits."""
+    out = np.empty(table.shape[0])
+    for g in range(table.shape[0]):
+        v = vertex[g]
+        acc = 0.0
+        for k in range(3):
+            b = -forward[k] if ortho else eye[k] - vertices[v, k]
+            term = table[g, k] * b
+            acc = term if k == 0 else acc + term
+        out[g] = acc
+    return out

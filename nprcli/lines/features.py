@@ -116,8 +116,15 @@ def corner_view_dot(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> C
         return hit[2]
     if isinstance(corner_normals, CornerNormals):  # once per corner group: the same numbers
         cn = corner_normals
-        p = mesh.vertices if cn.per_vertex else mesh.vertices[cn.vertex]
-        d = CornerViewDots(camera.view_dot(cn.table, p), cn.label)
+        from nprcli import jit
+        k = jit.kernels("topology", len(cn.label))
+        if k is not None:
+            d = CornerViewDots(k.group_view_dots(cn.table, np.asarray(cn.vertex, np.int64), mesh.vertices,
+                                                 np.asarray(camera.eye, np.float64),
+                                                 np.asarray(camera.forward, np.float64), bool(camera.ortho)), cn.label)
+        else:
+            p = mesh.vertices if cn.per_vertex else mesh.vertices[cn.vertex]
+            d = CornerViewDots(camera.view_dot(cn.table, p), cn.label)
     else:
         d = CornerViewDots(_dot3(corner_normals, camera.view_vectors(mesh.vertices[mesh.faces])))
     mesh.view_memo.corner_view_dot = (corner_normals, view, d)

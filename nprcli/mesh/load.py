@@ -110,7 +110,14 @@ def _validate(name: str, objects: list[RawObject]) -> list[RawObject]:
     objects = [o for o in objects if len(o.faces)]
     if not objects:
         raise NprError(f"{name}: the file has no faces (a point cloud, or empty)")
+    from nprcli import jit
     for o in objects:
+        k = jit.kernels("clean", len(o.faces))
+        if k is not None and o.vertices.dtype == np.float64 and o.vertices.ndim == 2 and o.vertices.shape[1] == 3 \
+                and o.faces.ndim == 2 and o.faces.shape[1] == 3 and o.faces.dtype.kind == "i":
+            finite, in_range, indices = k.check_arrays(o.vertices, o.faces, MAX_COORD)
+            if finite and in_range and indices:
+                continue   # the tests below name the first problem
         if not np.all(np.isfinite(o.vertices)):
             raise NprError(f"{name}: object {excerpt(o.name)} has NaN or infinite vertex coordinates")
         if len(o.vertices) and np.abs(o.vertices).max() > MAX_COORD:

@@ -46,12 +46,12 @@ def both(monkeypatch, fn, *args):
     out = []
     for mode in ("0", "1"):
         monkeypatch.setenv("NPR_JIT", mode)
-        jit.used.discard("clean")
+        before = jit.calls.get("clean", 0)
         try:
             out.append(fn(*args))
         except Exception as e:  # noqa: BLE001  compared below
             out.append(e)
-        assert ("clean" in jit.used) == (mode == "1")
+        assert (jit.calls.get("clean", 0) > before) == (mode == "1")
     a, b = out
     if isinstance(a, Exception) or isinstance(b, Exception):
         assert type(a) is type(b) and str(a) == str(b), (a, b)

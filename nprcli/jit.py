@@ -18,12 +18,14 @@ import importlib
 import os
 import sys
 import threading
+from contextlib import contextmanager
 from types import ModuleType
 
 MIN_FACES = 200_000
 ENV = "NPR_JIT"
 _lock = threading.Lock()
 _loaded: dict[str, ModuleType | None] = {}
+_scene_faces = 0   # see scene()
 SKIP_BLAS_CHECK = False  # set by the command line (see _prepare_numba)
 calls: dict[str, int] = {}   # kernel module -> times handed out in this process (--stats: compiled_<name>)
 
@@ -43,12 +45,25 @@ def kernels(name: str, size: int, minimum: int = MIN_FACES) -> ModuleType | None
     with their own ``minimum``), or None when the numpy code should run: too small,
     ``NPR_JIT=0``, or no numba."""
     m = mode()
-    if m == "off" or (m == "auto" and size < minimum):
+    if m == "off" or (m == "auto" and max(size, _scene_faces) < minimum):
         return None
     module = _module(name)
     if module is not None:
         calls[name] = calls.get(name, 0) + 1
     return module
+
+
+@contextmanager
+def scene(faces: int):
+    """Within: every kernel is taken as for a mesh of at least ``faces`` faces. The objects of
+    a big scene are cleaned by the kernels however small each is: the import is paid for the
+    whole mesh anyway, and a kernel has no per-call overhead to repay."""
+    global _scene_faces
+    before, _scene_faces = _scene_faces, max(_scene_faces, int(faces))
+    try:
+        yield
+    finally:
+        _scene_faces = before
 
 
 def _module(name: str) -> ModuleType | None:

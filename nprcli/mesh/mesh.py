@@ -222,36 +222,42 @@ class Mesh:
             pool = ThreadPoolExecutor(max_workers=2)
         run = pool.map if pool else map
         try:
-            repeat_of = _repeats(objects)
-            firsts = [i for i, j in enumerate(repeat_of) if i == j]
-            copied = {j for i, j in enumerate(repeat_of) if i != j}
-            cleaned = [None] * len(objects)
-            for i, c in zip(firsts, run(lambda i: _clean_object(objects[i], copied=i in copied), firsts)):
-                cleaned[i] = c
-            others = [i for i, j in enumerate(repeat_of) if i != j]
-            for i, c in zip(others, run(lambda i: _clean_object(objects[i], cleaned[repeat_of[i]]), others)):
-                cleaned[i] = c
-            report = CleanReport()
-            for part in (c.report for c in cleaned):
-                for name in ("welded", "degenerate_dropped", "near_degenerate_dropped", "sliver_vertices_merged",
-                             "t_junctions_split", "duplicate_faces_dropped", "unreferenced_dropped",
-                             "faces_reoriented"):
-                    setattr(report, name, getattr(report, name) + getattr(part, name))
-            boxes = np.array([[c.vertices.min(0), c.vertices.max(0)] if len(c.vertices) else
-                              [np.full(3, np.inf), np.full(3, -np.inf)] for c in cleaned]).reshape(-1, 2, 3)
-            if any(len(c.vertices) for c in cleaned):
-                lo, hi = boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)
-                diagonal = float(np.linalg.norm(hi - lo)) or 1.0
-            else:
-                lo = hi = np.zeros(3)
-                diagonal = 1.0
-            same_faces = [j if cleaned[i].faces is cleaned[j].faces else i for i, j in enumerate(repeat_of)]
-            cleaned = [c._replace(welded=None) for c in cleaned]
-            joined = _Assembly(cleaned, (diagonal * 1e-12) ** 2)
-            list(run(joined.fill, range(len(cleaned))))
+            with jit.scene(sum(len(o.faces) for o in objects)):
+                return cls._joined(objects, run)
         finally:
             if pool:
                 pool.shutdown()
+
+    @classmethod
+    def _joined(cls, objects: list[RawObject], run) -> "Mesh":
+        """``from_objects``'s work, ``run`` mapping a function over a list (on two threads)."""
+        repeat_of = _repeats(objects)
+        firsts = [i for i, j in enumerate(repeat_of) if i == j]
+        copied = {j for i, j in enumerate(repeat_of) if i != j}
+        cleaned = [None] * len(objects)
+        for i, c in zip(firsts, run(lambda i: _clean_object(objects[i], copied=i in copied), firsts)):
+            cleaned[i] = c
+        others = [i for i, j in enumerate(repeat_of) if i != j]
+        for i, c in zip(others, run(lambda i: _clean_object(objects[i], cleaned[repeat_of[i]]), others)):
+            cleaned[i] = c
+        report = CleanReport()
+        for part in (c.report for c in cleaned):
+            for name in ("welded", "degenerate_dropped", "near_degenerate_dropped", "sliver_vertices_merged",
+                         "t_junctions_split", "duplicate_faces_dropped", "unreferenced_dropped",
+                         "faces_reoriented"):
+                setattr(report, name, getattr(report, name) + getattr(part, name))
+        boxes = np.array([[c.vertices.min(0), c.vertices.max(0)] if len(c.vertices) else
+                          [np.full(3, np.inf), np.full(3, -np.inf)] for c in cleaned]).reshape(-1, 2, 3)
+        if any(len(c.vertices) for c in cleaned):
+            lo, hi = boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)
+            diagonal = float(np.linalg.norm(hi - lo)) or 1.0
+        else:
+            lo = hi = np.zeros(3)
+            diagonal = 1.0
+        same_faces = [j if cleaned[i].faces is cleaned[j].faces else i for i, j in enumerate(repeat_of)]
+        cleaned = [c._replace(welded=None) for c in cleaned]
+        joined = _Assembly(cleaned, (diagonal * 1e-12) ** 2)
+        list(run(joined.fill, range(len(cleaned))))
         if joined.single:  # the arrays themselves, never the caller's
             o, c = objects[0], cleaned[0]
             vertices = c.vertices.copy() if np.may_share_memory(c.vertices, o.vertices) else c.vertices

@@ -282,7 +282,9 @@ def test_object_bounds_same(monkeypatch):
     def run():
         order, offsets, present, _ = I._object_faces(mesh)
         lo, hi = I._face_boxes(mesh, None)
-        return I._object_bounds(mesh, order, offsets, present, lo, hi)
+        mesh.assembly = None   # not the bounds recorded while joining
+        return I._object_bounds(mesh, order, offsets, present, lo, hi) + I._object_bounds(mesh, order, offsets,
+                                                                                          present)
     a, b = both(monkeypatch, run)
     assert len(a[0]) > 10
     assert_same(a, b)

@@ -302,3 +302,19 @@ def object_bounds(face_object, face_lo, face_hi, lo, hi):
                 lo[k, c] = face_lo[c, f]
             if face_hi[c, f] > hi[k, c]:
                 hi[k, c] = face_hi[c, f]
+
+
+@numba.njit(cache=True, nogil=True)
+def object_vertex_bounds(face_object, faces, vertices, lo, hi):
+    """lo, hi (n_obj, 3) lowered and raised to every vertex of each object's faces: the
+    objects' bounds from the vertices their faces use (``intersections._object_bounds``)."""
+    for f in range(face_object.shape[0]):
+        k = face_object[f]
+        for j in range(3):
+            v = faces[f, j]
+            for c in range(3):
+                x = vertices[v, c]
+                if x < lo[k, c]:
+                    lo[k, c] = x
+                if x > hi[k, c]:
+                    hi[k, c] = x

@@ -161,9 +161,12 @@ def _object_bounds(mesh: Mesh, order: np.ndarray, offsets: np.ndarray, present: 
         return known[:, 0], known[:, 1]
     lo = np.full((len(offsets) - 1, 3), np.inf)
     hi = np.full((len(offsets) - 1, 3), -np.inf)
-    kern = jit.kernels("intersections", len(mesh.faces)) if face_lo is not None else None
-    if kern is not None and len(present):
+    kern = jit.kernels("intersections", len(mesh.faces))
+    if kern is not None and len(present) and face_lo is not None:
         kern.object_bounds(mesh.face_object, np.ascontiguousarray(face_lo), np.ascontiguousarray(face_hi), lo, hi)
+        return lo, hi
+    if kern is not None and len(present) and mesh.vertices.dtype == np.float64:
+        kern.object_vertex_bounds(mesh.face_object, np.ascontiguousarray(mesh.faces), mesh.vertices, lo, hi)
         return lo, hi
     if face_lo is not None and len(present):
         for c in range(3):

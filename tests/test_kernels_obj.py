@@ -9,6 +9,13 @@ from nprcli.mesh.obj_reader import read_obj
 from tests.support import MODELS
 
 
+@pytest.fixture(autouse=True, params=["one part", "two parts"])
+def halves(request, monkeypatch):
+    """Every test with the file parsed whole and in two halves on two threads."""
+    from nprcli.mesh import obj_reader
+    monkeypatch.setattr(obj_reader, "PARALLEL_BYTES", 4_000_000 if request.param == "one part" else 0)
+
+
 def both(monkeypatch, path):
     out = []
     for mode in ("0", "1"):

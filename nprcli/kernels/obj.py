@@ -24,11 +24,10 @@ def _is_sep(c):
 
 
 @numba.njit(cache=True, nogil=True)
-def count(b):
-    """(v lines, v tokens, f lines, f tokens, other statement lines ('o', 'g', 'u' first), ok)."""
-    n = b.shape[0]
+def count(b, i, n):
+    """(v lines, v tokens, f lines, f tokens, other statement lines ('o', 'g', 'u' first), ok)
+    of the lines in b[i:n] (i at a line's start, n at one or the end)."""
     vl = vt = fl = ft = sp = 0
-    i = 0
     while i < n:
         c = b[i]
         if c >= 128:
@@ -126,20 +125,13 @@ def _float(b, s, e):
 
 
 @numba.njit(cache=True, nogil=True)
-def parse(b, vl, vt, fl, ft, sp):
-    """v values (vt,), tokens per v line (vl,), f indices (ft,), per f line (fl,), the other
-    statement lines (sp, 3) as (start, end, f lines before), the slow tokens (S, 3) as (index
-    in the v values, start, end), and ok."""
-    n = b.shape[0]
-    vals = np.empty(vt)
-    vcount = np.empty(vl, np.int64)
-    idx = np.empty(ft, np.int64)
-    fcount = np.empty(fl, np.int64)
-    special = np.empty((sp, 3), np.int64)
-    slow = np.empty((max(vt // 50, 16), 3), np.int64)
+def parse(b, i, n, vals, vcount, idx, fcount, special, slow):
+    """Fills, for the lines in b[i:n] (as ``count`` counted them), the v values, tokens per v
+    line, f indices, tokens per f line, the other statement lines (K, 3) as (start, end, f
+    lines before in this part), and the slow tokens (S, 3) as (index in this part's v
+    values, start, end). Returns (slow tokens, ok)."""
     ns = 0
     a = li = fi = li_f = si = 0
-    i = 0
     while i < n:
         c = b[i]
         end = i
@@ -168,10 +160,10 @@ def parse(b, vl, vt, fl, ft, sp):
                 if kind == 1:
                     v, ok = _float(b, s, j)
                     if ok == 0:
-                        return vals, vcount, idx, fcount, special, slow[:ns], False
+                        return ns, False
                     if ok == 2:
                         if ns == slow.shape[0]:
-                            return vals, vcount, idx, fcount, special, slow[:ns], False
+                            return ns, False
                         slow[ns, 0] = a
                         slow[ns, 1] = s
                         slow[ns, 2] = j
@@ -191,7 +183,7 @@ def parse(b, vl, vt, fl, ft, sp):
                         nd += 1
                         t += 1
                     if nd == 0 or nd > 18 or x == 0 or (t < j and b[t] != SLASH):
-                        return vals, vcount, idx, fcount, special, slow[:ns], False
+                        return ns, False
                     idx[fi] = -x if neg else x
                     fi += 1
             if kind == 1:
@@ -201,4 +193,4 @@ def parse(b, vl, vt, fl, ft, sp):
                 fcount[li_f] = tokens
                 li_f += 1
         i = end + 1
-    return vals, vcount, idx, fcount, special, slow[:ns], True
+    return ns, True

@@ -21,6 +21,7 @@ SPACE, TAB, CR, LF, SLASH = 32, 9, 13, 10, 47
 _CONTINUATION = re.compile(rb"\\[ \t]*(\r?\n|\Z)")
 RUNS_MAX = 20_000  # blocks of consecutive selected lines cut out one by one, up to this many
 BYTES_PER_FACE = 35  # about, in an exported OBJ: the size that decides for the compiled reader
+PARALLEL_BYTES = 4_000_000  # from here the compiled reader parses the two halves of the file on two threads
 
 
 class _Lines:
@@ -178,14 +179,29 @@ def _read_compiled(k, raw: bytes, labels: dict | None):
     the file has anything it does not handle (the numpy path then reads it and says what is
     wrong): non-ASCII bytes, unusual numbers, a line of fewer than 3 coordinates, index 0."""
     b = np.frombuffer(raw, np.uint8)
-    vl, vt, fl, ft, sp, ok = k.count(b)
-    if not ok:
+    cut = raw.find(b"\n", len(raw) // 2) + 1 if len(raw) >= PARALLEL_BYTES else 0
+    parts = [(0, cut), (cut, len(raw))] if cut > 0 else [(0, len(raw))]   # at a line's start
+    counts = jit.on_threads(parts, lambda s, e: k.count(b, s, e))
+    if not all(c[5] for c in counts):
         return None
-    v, vcount, idx, fcount, special, slow, ok = k.parse(b, vl, vt, fl, ft, sp)
-    if not ok or (len(vcount) and vcount.min() < 3):
+    total = np.array([c[:5] for c in counts], np.int64)           # (parts, 5): vl, vt, fl, ft, sp
+    start = np.vstack([np.zeros((1, 5), np.int64), np.cumsum(total, axis=0)])
+    vl, vt, fl, ft, sp = start[-1].tolist()
+    v, vcount, idx, fcount = np.empty(vt), np.empty(vl, np.int64), np.empty(ft, np.int64), np.empty(fl, np.int64)
+    special = np.empty((sp, 3), np.int64)
+    slows = [np.empty((t[1] // 50 + 16, 3), np.int64) for t in total.tolist()]
+
+    def parse(p):
+        (s, e), a, z = parts[p], start[p], start[p + 1]
+        return k.parse(b, s, e, v[a[1]:z[1]], vcount[a[0]:z[0]], idx[a[3]:z[3]], fcount[a[2]:z[2]],
+                       special[a[4]:z[4]], slows[p])
+    done = jit.on_threads([(p,) for p in range(len(parts))], parse)
+    if not all(ok for _, ok in done) or (len(vcount) and vcount.min() < 3):
         return None
-    for at, s, e in slow.tolist():
-        v[at] = float(raw[s:e])
+    for p, (ns, _) in enumerate(done):
+        special[start[p][4]:start[p + 1][4], 2] += start[p][2]      # f lines of the parts before
+        for at, s, e in slows[p][:ns].tolist():
+            v[start[p][1] + at] = float(raw[s:e])
     if len(vcount) and (vcount == vcount[0]).all():
         vertices = v.reshape(len(vcount), -1)[:, :3]
     else:

@@ -151,7 +151,11 @@ def _read_obj(p: Path) -> list[RawObject]:
     vertices, idx, fcount, breaks = read_obj(p, statements)
     polygon_labels = {k: codes_from_breaks(rows, len(fcount)) for k, rows in statements.items() if rows}
     nv = len(vertices)
-    idx = np.where(idx > 0, idx - 1, nv + idx)
+    negative = idx < 0           # relative indices count back from the last vertex so far
+    idx -= 1                     # (read_obj's own array; index 0 it has refused)
+    if negative.any():
+        idx[negative] += nv + 1
+    del negative
     # objects: split the face lines at 'o' statements
     cuts = [(0, p.stem)] + [(k, name or f"object{i + 1}") for i, (k, name) in enumerate(breaks)]
     cuts.append((len(fcount), ""))
@@ -178,7 +182,7 @@ def _triangle_labels(polygon_labels: dict, counts: np.ndarray, a: int, b: int) -
 def _fan_flat(idx: np.ndarray, counts: np.ndarray) -> np.ndarray:
     """Fan-triangulate polygons given as a flat index array and vertices per polygon."""
     if len(counts) and (counts == 3).all():   # triangles only (most files): the indices as they are
-        return idx.reshape(-1, 3).astype(np.int64)
+        return idx.reshape(-1, 3).astype(np.int64, copy=False)
     ok = counts >= 3
     start = np.concatenate([[0], np.cumsum(counts)[:-1]])[ok]
     counts = counts[ok]

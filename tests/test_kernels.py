@@ -316,3 +316,25 @@ def test_bad_big_model_names_the_problem(monkeypatch, tmp_path):
     p.write_text("v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n")
     with pytest.raises(NprError, match="NaN or infinite"):
         load(p)
+
+
+def test_find_copies_same(monkeypatch):
+    """Translated copies among the objects of a mesh (spheres, some moved copies of others)."""
+    from nprcli.lines import intersections as I
+    from nprcli.mesh.load import RawObject
+    from tests.support import icosphere
+    rng = np.random.default_rng(4)
+    objects = []
+    for k in range(10):
+        s = icosphere(1 + k % 2, radius=1.0, centre=(0, 0, 0))
+        v = np.asarray(s.vertices) * (1.0 if k % 3 else 1.5)
+        objects.append(RawObject(f"s{k}", v + rng.normal(size=3) * 5, np.asarray(s.faces, np.int64)))
+    mesh = Mesh.from_objects(objects)
+    mesh.assembly = None   # found here, not taken from the join
+
+    def run():
+        order, offsets, present, grouped = I._object_faces(mesh)
+        return np.array(I._find_copies(mesh, order, offsets, present, None))
+    a, b = both(monkeypatch, run)
+    assert (a != np.arange(len(a))).sum() >= 4   # copies found
+    assert_same(a, b)

@@ -318,3 +318,42 @@ def object_vertex_bounds(face_object, faces, vertices, lo, hi):
                     lo[k, c] = x
                 if x > hi[k, c]:
                     hi[k, c] = x
+
+
+@numba.njit(cache=True, nogil=True)
+def object_local_ids(faces, order, offsets, present, n_vertices):
+    """Per object k of ``present``: its faces' vertices renumbered by rank among the object's
+    distinct vertices (``np.searchsorted(np.unique(fv), fv)`` of fv = faces[order[offsets[k]:
+    offsets[k + 1]]]). Returns (local (F, 3) in ``order``'s layout, the distinct vertices of
+    every object one after another (V',), where each object's start (n_obj + 1,))."""
+    n_obj = offsets.shape[0] - 1
+    local = np.zeros((offsets[n_obj], 3), np.int64)
+    verts = np.empty(min(3 * offsets[n_obj], n_vertices * n_obj), np.int64)
+    vstart = np.zeros(n_obj + 1, np.int64)
+    is_present = np.zeros(n_obj, np.bool_)
+    for k in present:
+        is_present[k] = True
+    stamp = np.full(n_vertices, -1, np.int64)   # the last object a vertex was seen in
+    rank = np.empty(n_vertices, np.int64)
+    n = 0
+    for k in range(n_obj):
+        vstart[k] = n
+        if not is_present[k]:
+            continue
+        m = n
+        for i in range(offsets[k], offsets[k + 1]):
+            for j in range(3):
+                v = faces[order[i], j]
+                if stamp[v] != k:
+                    stamp[v] = k
+                    verts[m] = v
+                    m += 1
+        verts[n:m].sort()
+        for r in range(n, m):
+            rank[verts[r]] = r - n
+        for i in range(offsets[k], offsets[k + 1]):
+            for j in range(3):
+                local[i, j] = rank[faces[order[i], j]]
+        n = m
+    vstart[n_obj] = n
+    return local, verts[:n].copy(), vstart

@@ -206,11 +206,23 @@ def _find_copies(mesh: Mesh, order: np.ndarray, offsets: np.ndarray, present: np
                 for k, r in enumerate(known)]
     out = list(range(n_obj))
     firsts: dict[tuple, list] = {}
+    kern = jit.kernels("intersections", len(mesh.faces))
+    if kern is not None:   # every object's renumbering in one pass
+        all_local, all_verts, vstart = kern.object_local_ids(np.ascontiguousarray(mesh.faces, np.int64),
+                                                             np.asarray(order, np.int64),
+                                                             np.asarray(offsets, np.int64),
+                                                             np.asarray(present, np.int64), len(mesh.vertices))
     for k in present:
-        fv = mesh.faces[order[offsets[k]:offsets[k + 1]]]
-        verts = np.unique(fv)
-        local = np.searchsorted(verts, fv)
-        bucket = firsts.setdefault((len(fv), len(verts)), [])
+        if kern is not None:
+            fv_len = offsets[k + 1] - offsets[k]
+            verts = all_verts[vstart[k]:vstart[k + 1]]
+            local = all_local[offsets[k]:offsets[k + 1]]
+        else:
+            fv = mesh.faces[order[offsets[k]:offsets[k + 1]]]
+            fv_len = len(fv)
+            verts = np.unique(fv)
+            local = np.searchsorted(verts, fv)
+        bucket = firsts.setdefault((fv_len, len(verts)), [])
         pts = None
         for r, r_pts, r_size, r_local in bucket:
             if pts is None:

@@ -313,6 +313,11 @@ def general() -> None:
     if not have_la:
         print("(blender not found: Line Art columns skipped; install Debian's blender to compare)")
     camera = scenes.line_art_camera()
+    with tempfile.TemporaryDirectory() as tmp:   # the first big render on a machine compiles the kernels
+        warm = measured([NPR, "render", str(paths["bunnies36.obj"]), "-o", f"{tmp}/w.svg", *camera,
+                         "--lines", ISECT_LINES], timeout=max(timeout, 120))[0]
+    print(f"(one untimed run first: {warm:.1f} s; it fills numba's cache of the compiled kernels, which a machine's"
+          " first big render compiles)")
     la_done: dict = {}  # Line Art runs per (file, intersections): the PLY and OBJ rows share them
     faces: dict = {}
     head = f"{'scene':40s} {'int.':>4s} {'faces':>8s} {'npr best':>8s} {'median':>7s} {'peak MB':>7s}"

@@ -129,7 +129,8 @@ def test_masks_same(monkeypatch):
     cut = R._cut_edges(mesh, mark)
     np.testing.assert_array_equal(K.cut_counts(mesh.face_edges, cut), cut[mesh.face_edges].sum(axis=1))
     vmask = rng.random(len(mesh.vertices)) < 0.02
-    np.testing.assert_array_equal(K.faces_at_vertices(mesh.faces, vmask),
+    from nprcli.kernels import topology as T
+    np.testing.assert_array_equal(T.faces_at_vertices(mesh.faces, vmask),
                                   np.flatnonzero(vmask[mesh.faces].any(axis=1)))
 
 

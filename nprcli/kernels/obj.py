@@ -124,6 +124,26 @@ def _float(b, s, e):
     return (-v if neg else v), 1
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _index(b, s, e):
+    """(value, ok) of the face token b[s:e]: a non-zero integer of up to 18 digits, what
+    follows a slash dropped ("7/3/2" is 7)."""
+    t = s
+    neg = False
+    if b[t] == 43 or b[t] == 45:
+        neg = b[t] == 45
+        t += 1
+    x = 0
+    nd = 0
+    while t < e and 48 <= b[t] <= 57:
+        x = x * 10 + (b[t] - 48)
+        nd += 1
+        t += 1
+    if nd == 0 or nd > 18 or x == 0 or (t < e and b[t] != SLASH):
+        return 0, False
+    return (-x if neg else x), True
+
+
 @numba.njit(cache=True, nogil=True)
 def parse(b, i, n, vals, vcount, idx, fcount, special, slow):
     """Fills, for the lines in b[i:n] (as ``count`` counted them), the v values, tokens per v
@@ -171,20 +191,10 @@ def parse(b, i, n, vals, vcount, idx, fcount, special, slow):
                     vals[a] = v
                     a += 1
                 else:
-                    t = s
-                    neg = False
-                    if b[t] == 43 or b[t] == 45:
-                        neg = b[t] == 45
-                        t += 1
-                    x = 0
-                    nd = 0
-                    while t < j and 48 <= b[t] <= 57:
-                        x = x * 10 + (b[t] - 48)
-                        nd += 1
-                        t += 1
-                    if nd == 0 or nd > 18 or x == 0 or (t < j and b[t] != SLASH):
+                    x, ok = _index(b, s, j)
+                    if not ok:
                         return ns, False
-                    idx[fi] = -x if neg else x
+                    idx[fi] = x
                     fi += 1
             if kind == 1:
                 vcount[li] = tokens

@@ -118,25 +118,6 @@ def cut_counts(face_edges, cut):
     return out
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def faces_at_vertices(faces, mask):
-    """(K,) ascending ids of faces with a corner where ``mask`` (V,) is set."""
-    nf = faces.shape[0]
-    n = 0
-    hit = np.zeros(nf, np.bool_)
-    for f in range(nf):
-        if mask[faces[f, 0]] or mask[faces[f, 1]] or mask[faces[f, 2]]:
-            hit[f] = True
-            n += 1
-    out = np.empty(n, np.int64)
-    n = 0
-    for f in range(nf):
-        if hit[f]:
-            out[n] = f
-            n += 1
-    return out
-
-
 @numba.njit(cache=True, nogil=True)
 def contour_pieces(vertices, faces, ids, values, label, table, face_edges, halves, n_edges, eye, ortho, forward,
                    two_eps):

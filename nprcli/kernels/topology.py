@@ -113,6 +113,18 @@ def edge_table(faces: np.ndarray, n_vertices: int, halves_dtype):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def _true_ids(hit, n):
+    """(n,) ascending indices where the (N,) bool ``hit`` (n of them True) is set."""
+    out = np.empty(n, np.int64)
+    n = 0
+    for f in range(hit.shape[0]):
+        if hit[f]:
+            out[n] = f
+            n += 1
+    return out
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def _find(parent, c):
     root = c
     while parent[root] != root:
@@ -307,19 +319,26 @@ def vertex_sums(vertices, faces):
 def kept_near(faces, nk, at):
     """Ascending ids f < nk of faces with two corners where ``at`` (V,) is set
     (``refined_edge_table``'s kept faces to tally again)."""
+    hit = np.zeros(nk, np.bool_)
     n = 0
     for f in range(nk):
         m0, m1, m2 = at[faces[f, 0]], at[faces[f, 1]], at[faces[f, 2]]
         if (m0 and m1) or (m2 and (m0 or m1)):
+            hit[f] = True
             n += 1
-    out = np.empty(n, np.int64)
+    return _true_ids(hit, n)
+
+
+@numba.njit(cache=True, nogil=True)
+def faces_at_vertices(faces, mask):
+    """(K,) ascending ids of faces with a corner where ``mask`` (V,) is set."""
+    hit = np.zeros(faces.shape[0], np.bool_)
     n = 0
-    for f in range(nk):
-        m0, m1, m2 = at[faces[f, 0]], at[faces[f, 1]], at[faces[f, 2]]
-        if (m0 and m1) or (m2 and (m0 or m1)):
-            out[n] = f
+    for f in range(faces.shape[0]):
+        if mask[faces[f, 0]] or mask[faces[f, 1]] or mask[faces[f, 2]]:
+            hit[f] = True
             n += 1
-    return out
+    return _true_ids(hit, n)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -383,13 +402,7 @@ def sign_changes(values, label):
         if a != (values[label[f, 1]] >= 0) or a != (values[label[f, 2]] >= 0):
             hit[f] = True
             n += 1
-    out = np.empty(n, np.int64)
-    n = 0
-    for f in range(nf):
-        if hit[f]:
-            out[n] = f
-            n += 1
-    return out
+    return _true_ids(hit, n)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -157,7 +157,7 @@ def _geometric_normals_at(mesh: Mesh, cn, vertex_mask: np.ndarray):
     from nprcli.mesh.topology import face_cross
     if not vertex_mask.any():
         return cn
-    k = _kernels(mesh)
+    k = jit.kernels("topology", len(mesh.faces))
     touch = (np.flatnonzero(vertex_mask[mesh.faces].any(axis=1)) if k is None
              else k.faces_at_vertices(mesh.faces, vertex_mask))
     f = mesh.faces[touch]

@@ -100,15 +100,6 @@ def _no_blas() -> None:
     raise ImportError("npr's kernels use no BLAS")
 
 
-def available() -> bool:
-    """Whether numba imports here."""
-    try:
-        importlib.import_module("numba")
-    except Exception:  # noqa: BLE001
-        return False
-    return True
-
-
 
 def on_threads(args: list, fn) -> list:
     """[fn(*a) for a in args] (one or two), the second on a thread of its own: for kernels,

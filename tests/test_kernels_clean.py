@@ -19,8 +19,6 @@ from nprcli.mesh.topology import edge_table
 from tests.support import MODELS
 from tests.test_degenerate_faces import cube_with_t_junction, quad_with_needle, split_vertex
 
-pytestmark = pytest.mark.skipif(not jit.available(), reason="numba does not import here")
-
 SHARED = ["stanford-bunny.obj", "teapot.obj", "truck.obj", "suzanne.obj", "fandisk.obj", "spot.obj"]
 
 
@@ -135,8 +133,6 @@ def test_small_meshes_never_load_kernels(monkeypatch):
 
 def test_bunny_does_not_import_numba():
     bunny = MODELS / "stanford-bunny.obj"
-    if not bunny.exists():
-        pytest.skip(f"{bunny} not found")
     code = ("import os, sys; os.environ.pop('NPR_JIT', None); from nprcli.mesh.load import load_objects; "
             "from nprcli.mesh.clean import _clean_object; "
             f"[_clean_object(o) for o in load_objects({str(bunny)!r})]; assert 'numba' not in sys.modules")
@@ -145,10 +141,7 @@ def test_bunny_does_not_import_numba():
 
 @pytest.mark.parametrize("name", SHARED)
 def test_shared_models(monkeypatch, name):
-    path = MODELS / name
-    if not path.exists():
-        pytest.skip(f"{path} not found")
-    for o in load_objects(path):
+    for o in load_objects(MODELS / name):   # a missing model fails the test
         both(monkeypatch, clean._clean_object, o)
 
 

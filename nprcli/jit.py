@@ -1,12 +1,13 @@
 """Compiled kernels for big meshes, loaded only when a mesh is big enough to repay them.
 
-Some loops over a mesh (union-find over corners, bucketing half-edges by vertex) have no
-numpy expression that is not many full-array passes. For those, ``nprcli/kernels`` holds
-numba versions that give exactly the same arrays as the numpy code. numba costs about 0.3 s
-to import and to load cached machine code, so it is imported only for meshes of at least
-``MIN_FACES`` faces, the first time such a mesh comes; the bunny never pays for it. The
-machine code is cached on disk (numba's ``cache=True``: beside the package, else in the
-user's cache directory), so only the first big mesh on a machine compiles.
+Some loops over a mesh (walking the corners around each vertex, bucketing half-edges by
+vertex, parsing an OBJ's numbers) have no numpy expression that is not many full-array passes.
+For those, ``nprcli/kernels`` holds numba versions that give exactly the same arrays as the
+numpy code. numba costs about 0.25 s to import and 5 ms to load each kernel's cached machine
+code, so it is imported only for meshes (or scenes, see ``scene``) of at least ``MIN_FACES``
+faces, the first time such a mesh comes; the bunny never pays for it. The machine code is
+cached on disk (numba's ``cache=True``: beside the package, else in the user's cache
+directory), so only the first big mesh on a machine compiles (about 12 s).
 
 ``NPR_JIT=0`` never uses the kernels, ``NPR_JIT=1`` always does (the tests compare both
 paths on small meshes); unset: by size. Without a working numba the numpy code runs.

@@ -318,7 +318,7 @@ def load_model(path: str, stats: Stats, mesh: Mesh | None = None, input_format: 
     ``path`` is ``-`` (or ``mesh`` when given), with at least one face."""
     if mesh is None:
         with stats.stage("load"):
-            mesh = Mesh.from_objects(load_input(path, input_format))
+            mesh = Mesh.from_objects(load_input(path, input_format), take=True)   # the readers' own arrays
     if len(mesh.faces) == 0:
         r = mesh.report
         raise NprError(f"{display_name(path)}: no usable faces ({r.degenerate_dropped} degenerate, "

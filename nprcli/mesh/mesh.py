@@ -212,10 +212,11 @@ class Mesh:
             d["face_areas"] = areas
 
     @classmethod
-    def from_objects(cls, objects: list[RawObject]) -> "Mesh":
+    def from_objects(cls, objects: list[RawObject], take: bool = False) -> "Mesh":
         """Clean every object and join them. Objects are processed on two threads (numpy
         releases the GIL in its sorts), and their view-independent per-face and per-edge
-        arrays are made there too, straight into the joined arrays."""
+        arrays are made there too, straight into the joined arrays. The mesh never shares
+        the objects' arrays, unless ``take``: the caller hands them over (a reader's own)."""
         pool = None
         if len(objects) > 1:
             from concurrent.futures import ThreadPoolExecutor
@@ -223,13 +224,13 @@ class Mesh:
         run = pool.map if pool else map
         try:
             with jit.scene(sum(len(o.faces) for o in objects)):
-                return cls._joined(objects, run)
+                return cls._joined(objects, run, take)
         finally:
             if pool:
                 pool.shutdown()
 
     @classmethod
-    def _joined(cls, objects: list[RawObject], run) -> "Mesh":
+    def _joined(cls, objects: list[RawObject], run, take: bool) -> "Mesh":
         """``from_objects``'s work, ``run`` mapping a function over a list (on two threads)."""
         repeat_of = _repeats(objects)
         firsts = [i for i, j in enumerate(repeat_of) if i == j]
@@ -260,8 +261,8 @@ class Mesh:
         list(run(joined.fill, range(len(cleaned))))
         if joined.single:  # the arrays themselves, never the caller's
             o, c = objects[0], cleaned[0]
-            vertices = c.vertices.copy() if np.may_share_memory(c.vertices, o.vertices) else c.vertices
-            faces = joined.faces.copy() if np.may_share_memory(joined.faces, o.faces) else joined.faces
+            vertices = c.vertices.copy() if not take and np.may_share_memory(c.vertices, o.vertices) else c.vertices
+            faces = joined.faces.copy() if not take and np.may_share_memory(joined.faces, o.faces) else joined.faces
         else:
             vertices = np.concatenate([c.vertices for c in cleaned]) if cleaned else np.zeros((0, 3))
             faces = joined.faces

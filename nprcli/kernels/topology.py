@@ -8,7 +8,7 @@ import math
 import numba
 import numpy as np
 
-from nprcli.jit import on_threads
+from nprcli.jit import halves as halves_of, on_threads
 
 
 @numba.njit(cache=True, nogil=True)
@@ -262,11 +262,9 @@ def areas_flips_dihedral(cross, flat, halves, counts, eps, areas, flipped, cos):
     (``topology.cos_dihedral`` of ``unit_normal_columns(cross, eps)``, faces of area <= eps
     flat), with the same bits; cross (F, 3), flat (3F,) the faces' corners. Big meshes on two
     threads (faces, then edges, in halves)."""
-    nf, ne = len(cross), len(halves)
-    split = len(cross) >= PARALLEL_FACES
-    on_threads([(0, nf // 2), (nf // 2, nf)] if split else [(0, nf)], lambda a, b: _areas(cross, a, b, areas))
-    on_threads([(0, ne // 2), (ne // 2, ne)] if split else [(0, ne)],
-          lambda a, b: _flips_dihedral(cross, flat, halves, counts, eps, areas, flipped, cos, a, b))
+    on_threads(halves_of(len(cross), PARALLEL_FACES), lambda a, b: _areas(cross, a, b, areas))
+    on_threads(halves_of(len(halves), PARALLEL_FACES),
+               lambda a, b: _flips_dihedral(cross, flat, halves, counts, eps, areas, flipped, cos, a, b))
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

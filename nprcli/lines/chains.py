@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nprcli import jit
 from nprcli.lines.features import Segments
 
 
@@ -89,7 +90,6 @@ def chain_segments(seg: Segments) -> Polylines:
     ja, jb = _junction_pairs(seg, order, gid, counts, new_group)
     partner[ja], partner[jb] = jb, ja
 
-    from nprcli import jit
     k = jit.kernels("chains", n, minimum=CHAIN_JIT_SEGMENTS)
     if k is not None:
         seg_order, flip, lengths, closed = k.walk_chains(partner, n)

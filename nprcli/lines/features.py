@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nprcli import jit
 from nprcli.camera import Camera
 from nprcli.lines.types import LINE_TYPES, TYPE_CODE  # noqa: F401  (the codes Segments.kind holds)
 from nprcli.mesh.corners import CornerNormals
@@ -97,7 +98,6 @@ class CornerViewDots:
 
     def changing(self) -> np.ndarray:
         """(K,) ascending ids of the faces whose corner signs differ (the contour's faces)."""
-        from nprcli import jit
         k = jit.kernels("topology", len(self.values) if self.label is None else len(self.label))
         if k is not None and self.label is not None and self._side is None:
             return k.sign_changes(self.values, self.label)
@@ -116,7 +116,6 @@ def corner_view_dot(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> C
         return hit[2]
     if isinstance(corner_normals, CornerNormals):  # once per corner group: the same numbers
         cn = corner_normals
-        from nprcli import jit
         k = jit.kernels("topology", len(cn.label))
         if k is not None:
             d = CornerViewDots(k.group_view_dots(cn.table, np.asarray(cn.vertex, np.int64), mesh.vertices,
@@ -165,7 +164,6 @@ def contour_segments(mesh: Mesh, corner_normals: np.ndarray, camera: Camera) -> 
     faces = d.changing()
     if len(faces) == 0:
         return Segments.empty()
-    from nprcli import jit
     k = jit.kernels("refine", len(f))
     if k is not None and isinstance(corner_normals, CornerNormals) and d.label is not None:
         p, normal, keys, front = k.contour_pieces(

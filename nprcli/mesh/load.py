@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nprcli import jit
 from nprcli.camera import MAX_COORD
 from nprcli.errors import NprError, excerpt
 from nprcli.mesh.ply_strips import has_strips, read_ply_strips
@@ -110,7 +111,6 @@ def _validate(name: str, objects: list[RawObject]) -> list[RawObject]:
     objects = [o for o in objects if len(o.faces)]
     if not objects:
         raise NprError(f"{name}: the file has no faces (a point cloud, or empty)")
-    from nprcli import jit
     for o in objects:
         k = jit.kernels("clean", len(o.faces))
         if k is not None and o.vertices.dtype == np.float64 and o.vertices.ndim == 2 and o.vertices.shape[1] == 3 \

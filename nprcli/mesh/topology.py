@@ -14,6 +14,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from nprcli import jit
+
 # --- faces ---------------------------------------------------------------------------------
 CHUNK = 1 << 19  # faces per block of face_cross and the cleaning's shape test: bounded temporaries
 
@@ -178,8 +180,7 @@ class EdgeTable(NamedTuple):
 
 def edge_table(faces: np.ndarray, n_vertices: int) -> EdgeTable:
     """The edge table of (F, 3) int64 faces on ``n_vertices`` vertices."""
-    from nprcli import jit
-    k = jit.kernels("topology", len(faces))
+    k = _kernels(len(faces))
     if k is not None:
         return EdgeTable(*k.edge_table(faces, n_vertices, half_dtype(len(faces))))
     faces = faces.astype(np.int64, copy=False)
@@ -249,8 +250,7 @@ def refined_edge_table(parent: EdgeTable, parent_faces: np.ndarray, keep: np.nda
     at = np.zeros(n_vertices, bool)
     at[parent_faces[removed].reshape(-1)] = True
     at[faces[nk:].reshape(-1)] = True
-    from nprcli import jit
-    k = jit.kernels("topology", len(faces))
+    k = _kernels(len(faces))
     # the half-edges to tally again: of kept faces with two marked corners, and of new faces
     if k is not None:
         near = k.kept_near(faces, nk, at)
@@ -342,7 +342,7 @@ BLOCK_BYTES = 1200  # ... or at most one piece per this many bytes of the array 
 
 
 def _kernels(size: int):
-    from nprcli import jit
+    """The compiled topology kernels for work on ``size`` faces, or None (see nprcli.jit)."""
     return jit.kernels("topology", size)
 
 

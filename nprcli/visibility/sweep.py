@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from nprcli import jit
+
 CHUNK = 1 << 20
 SWEEP_JIT_SEGMENTS = 20_000  # from here the candidates come from the compiled sweep
 
@@ -35,7 +37,6 @@ def candidate_pairs(a: np.ndarray, b: np.ndarray, tol: float):
     count = stop - np.arange(len(order)) - 1
     count = np.maximum(count, 0)
     ymin_s, ymax_s = ymin[order], ymax[order]
-    from nprcli import jit
     k = jit.kernels("sweep", len(order), minimum=SWEEP_JIT_SEGMENTS)
     if k is not None:
         yield from _compiled_pairs(k, order, stop, ymin_s, ymax_s)

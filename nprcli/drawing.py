@@ -75,10 +75,11 @@ class Drawing:
         return render_png(self)
 
     def to_png(self) -> bytes:
-        """The PNG file of ``image()`` (RGBA, 8 bits), deflated on several threads."""
+        """The PNG file of ``image()`` (RGBA, 8 bits), deflated on several threads (for runs of
+        one colour when there are no fills: lines on a plain ground)."""
         from nprcli.output.png import render_pixels
         from nprcli.output.png_encode import encode_png
-        return encode_png(render_pixels(self))
+        return encode_png(render_pixels(self), runs=self.fills.raster is None)
 
     def to_json(self) -> dict:
         """Every stroke with its per-point pixels, depth and faces, and for each line set that

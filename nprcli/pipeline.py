@@ -176,6 +176,8 @@ class Pipeline:
             drawn = r.crease_edges[descends_from(r.mesh.edges[r.crease_edges], len(self.mesh.vertices),
                                                  self.mesh.edges[self.crease_edges])]
             if self.last_view and r.mesh is not self.mesh:   # the refined copy is all later stages use
+                if self.uses_curvature:   # made on the mesh as loaded: before its caches go
+                    _ = self.mesh_curvature
                 self.__dict__.pop("corner_normals", None)
                 self.stats.count("mesh_cache_bytes_released", self.mesh.release_caches())
             return Surface(r.mesh, r.corner_normals, r.crease_edges, r.mesh is not self.mesh, drawn)
@@ -320,16 +322,29 @@ class Pipeline:
     def intersections(self) -> ft.Segments:
         return self.intersection_data[0]
 
+    @property
+    def uses_curvature(self) -> bool:
+        return self.draws("suggestive") or self.draws("ridge") or self.draws("valley")
+
     @stage
-    def curvature(self):
-        """Per-vertex curvature tensors (view-independent: cached on the mesh when unrefined)."""
+    def mesh_curvature(self):
+        """Per-vertex curvature tensors of the mesh as loaded (view-independent: kept on the mesh,
+        for every view and frame)."""
         from nprcli.mesh.curvature import LINE_SMOOTH, vertex_curvatures
-        if self.working_surface.view_dependent:
-            return vertex_curvatures(self.surface, self.surface_normals, smooth=LINE_SMOOTH)
         kept, key = self.mesh.derived.curvature, (self.features.crease_angle, LINE_SMOOTH)
         if key not in kept:
             kept[key] = vertex_curvatures(self.mesh, self.corner_normals, smooth=LINE_SMOOTH)
         return kept[key]
+
+    @stage
+    def curvature(self):
+        """Per-vertex curvature tensors of the working surface: the mesh's, carried to the new
+        vertices of a refinement (see mesh/curvature_transfer: a refinement adds samples near
+        this view's contours, not curvature)."""
+        if self.working_surface.view_dependent:
+            from nprcli.mesh.curvature_transfer import carried_curvature
+            return carried_curvature(self.mesh_curvature, self.refined.vertex_parents)
+        return self.mesh_curvature
 
     @stage
     def suggestive(self) -> ft.Segments:

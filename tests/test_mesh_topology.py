@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from nprcli.camera import orbit_camera
-from nprcli.mesh import topology
+from nprcli.mesh import mesh as mesh_module, topology
 from nprcli.mesh.load import load_objects
 from nprcli.mesh.mesh import Mesh
 from nprcli.mesh.refine import refine_near_contours
@@ -130,8 +130,13 @@ TOPOLOGY = ("edges", "face_edges", "edge_face_count", "edge_halfedges", "edge_fa
             "boundary_edges", "nonmanifold_edges", "face_areas", "bounds", "edge_cos_dihedral", "face_normals")
 
 
+@pytest.mark.parametrize("carry", [True, False], ids=["carried", "rebuilt"])
 @pytest.mark.parametrize("name", list(MESHES))
-def test_refined_topology_equals_a_rebuild(name, jit_mode):
+def test_refined_topology_equals_a_rebuild(name, carry, jit_mode, monkeypatch):
+    """Carried over (what a big mesh with few split faces gets) or made again (the rest), a
+    refinement's topology is the rebuilt mesh's."""
+    monkeypatch.setattr(mesh_module, "CARRY_TABLE_FACES", 0 if carry else 10 ** 12)
+    monkeypatch.setattr(mesh_module, "CARRY_TABLE_CHANGED", 1.0)
     mesh = MESHES[name]()
     cam = orbit_camera(mesh.vertices, 800, 800, view=(30.0, 20.0))
     tol = 0.02 if name == "cube" else 0.05
@@ -145,7 +150,8 @@ def test_refined_topology_equals_a_rebuild(name, jit_mode):
         assert r.levels == levels and r.faces_split > split_before, (name, levels)
         split_before = r.faces_split
         got = r.mesh
-        assert {"_edge_table", "_winding_flipped", "face_areas", "bounds"} <= set(got.__dict__)  # carried over
+        carried = {"_edge_table", "_winding_flipped"} if carry else set()
+        assert carried | {"face_areas", "bounds"} <= set(got.__dict__)
         fresh = Mesh(got.vertices, got.faces, got.face_object, got.object_names)
         for attr in TOPOLOGY:
             a, b = getattr(got, attr), getattr(fresh, attr)

@@ -24,11 +24,12 @@ def _pixels(h, w, c, seed=0):
     return img
 
 
+@pytest.mark.parametrize("runs", [False, True], ids=["default", "runs"])
 @pytest.mark.parametrize("channels", [1, 2, 3, 4])
 @pytest.mark.parametrize("shape", [(1, 1), (3, 7), (256, 5), (257, 33), (700, 130)])
-def test_pillow_reads_the_same_pixels(channels, shape):
+def test_pillow_reads_the_same_pixels(channels, shape, runs):
     img = _pixels(*shape, channels)
-    data = encode_png(img)
+    data = encode_png(img, runs=runs)
     read = Image.open(io.BytesIO(data))
     read.load()
     assert read.mode == MODES[channels] and read.size == (shape[1], shape[0])

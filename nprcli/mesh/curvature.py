@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nprcli.mesh.corners import CornerNormals
 from nprcli.mesh.mesh import Mesh, scatter_add
 
 MAX_SMOOTH_ITERATIONS = 200
@@ -109,19 +110,27 @@ def corner_areas(mesh: Mesh) -> np.ndarray:
     return out
 
 
-def _rotate_frame(u, v, n_new):
-    """Rotate the frames (u, v) about u x v so that their normal becomes n_new (trimesh2's
-    rot_coord_sys)."""
-    n_old = _cross(u, v)
-    nd = _dot(n_old, n_new)
+def _rotated_frame_in_face(faces: np.ndarray, vertex_frame, face_frame):
+    """Each corner's vertex tangent frame (u, v), rotated about u x v until its normal is the
+    face's (trimesh2's rot_coord_sys), in the face's (t, b) coordinates: (m00, m01, m10, m11)
+    (3F,) = (ru.t, ru.b, rv.t, rv.b), corners face by face.
+
+    faces (F, 3); vertex_frame: (u, v, n) (V, 3) each; face_frame: (t, b, n_f) (F, 3) each. The
+    rotation is r = x - d (x.p), with p = n_f - (n.n_f) n and d = (n + n_f) / (1 + n.n_f); as t,
+    b are across n_f and u, v across n, r.t = x.t - (n.t)(x.n_f) / (1 + n.n_f): nine dot
+    products per corner. A frame facing the other way is flipped."""
+    g = [[np.ascontiguousarray(a[:, j])[:, None] for j in range(3)] for a in face_frame]
+
+    def dots(a):   # (x.t, x.b, x.n_f) per corner for the vertex vectors a (V, 3)
+        x = [np.ascontiguousarray(a[:, j])[faces] for j in range(3)]
+        return [x[0] * gk[0] + x[1] * gk[1] + x[2] * gk[2] for gk in g]
+
+    (ut, ub, un), (vt, vb, vn), (nt, nb, nd) = (dots(a) for a in vertex_frame)
     flip = nd <= -1.0 + 1e-12
-    perp = n_new - nd[..., None] * n_old
-    dperp = (n_old + n_new) / np.where(flip, 1.0, 1.0 + nd)[..., None]
-    ru = u - dperp * _dot(u, perp)[..., None]
-    rv = v - dperp * _dot(v, perp)[..., None]
-    ru = np.where(flip[..., None], -u, ru)
-    rv = np.where(flip[..., None], -v, rv)
-    return ru, rv
+    s = 1.0 / np.where(flip, 1.0, 1.0 + nd)
+    st, sb = nt * s, nb * s
+    m = (ut - st * un, ub - sb * un, vt - st * vn, vb - sb * vn)
+    return tuple(np.where(flip, -x, y).reshape(-1) for x, y in zip((ut, ub, vt, vb), m))
 
 
 def _project_II(ku, kuv, kv, r):
@@ -192,10 +201,11 @@ def vertex_curvatures(mesh: Mesh, corner_normals: np.ndarray | None = None,
     nv, nf = len(mesh.vertices), len(f)
     if corner_normals is None:
         corner_normals = mesh.corner_normals()
-    N = np.asarray(corner_normals, np.float64)
     rounds = smoothing_iterations(mesh, smooth)
     if rounds > 0:
-        N = _smooth_corner_normals(mesh, N, rounds)
+        N = _smooth_corner_normals(mesh, corner_normals, rounds)
+    else:
+        N = np.asarray(corner_normals, np.float64)
     x = mesh.vertices[f]
     ca = corner_areas(mesh)                                    # (F, 3)
     flat_v = f.reshape(-1)
@@ -229,9 +239,7 @@ def vertex_curvatures(mesh: Mesh, corner_normals: np.ndarray | None = None,
                           [(dnu * eu).sum(1), (dnu * ev + dnv * eu).sum(1), (dnv * ev).sum(1)], ok)
 
     # one frame rotation per corner: the vertex frame (pu, pv) into the face plane, in (t, b)
-    tc, bc = np.repeat(t, 3, axis=0), np.repeat(b, 3, axis=0)
-    ru, rv = _rotate_frame(pu[flat_v], pv[flat_v], np.repeat(fn, 3, axis=0))
-    m00, m01, m10, m11 = _dot(ru, tc), _dot(ru, bc), _dot(rv, tc), _dot(rv, bc)
+    m00, m01, m10, m11 = _rotated_frame_in_face(f, (pu, pv, nrm), (t, b, fn))
     w = (wgt * ok[:, None]).reshape(-1)
     ku, kuv, kv = _project_II(np.repeat(fe, 3), np.repeat(ff, 3), np.repeat(fg, 3), (m00, m01, m10, m11))
     acc = scatter_add(flat_v, np.stack([ku * w, kuv * w, kv * w], axis=1), nv)
@@ -276,25 +284,51 @@ def _diagonalize(ku, kuv, kv, pu, pv, nrm):
     return k1, k2, d1, d2
 
 
-def _smooth_corner_normals(mesh: Mesh, N: np.ndarray, iterations: int) -> np.ndarray:
-    """Repeated one-ring averaging of the normals, ``iterations`` times, over corner groups (the
-    corners of a vertex with identical normals): across a crease, where the normals are split,
-    the two sides stay apart and neither bends toward the other."""
-    from scipy.sparse import coo_matrix
+def _smooth_corner_normals(mesh: Mesh, N, iterations: int) -> np.ndarray:
+    """Repeated one-ring averaging of the normals N (F, 3, 3), ``iterations`` times, over corner
+    groups (the corners of a vertex with identical normals): across a crease, where the normals
+    are split, the two sides stay apart and neither bends toward the other. Returns (F, 3, 3).
 
+    A round gives each group the mean of itself and, for each of its corners, the face's two
+    other corners: (1 - c) n + sum over its faces of the face's corner sum, over 1 + 2c, for a
+    group of c corners; normalized. Per coordinate, as 1D gathers and one reduceat."""
     from nprcli.mesh.mesh import unique_rows
 
     nf = len(mesh.faces)
-    flat = N.reshape(-1, 3)
-    key = np.concatenate([mesh.faces.reshape(-1, 1), np.ascontiguousarray(flat).view(np.int64)], axis=1)
-    first, group = unique_rows(key)
+    if isinstance(N, CornerNormals):   # the groups from its table's rows: G rows, not 3F corners
+        key = np.concatenate([np.asarray(N.vertex, np.int64).reshape(-1, 1),
+                              np.ascontiguousarray(N.table, np.float64).view(np.int64)], axis=1)
+        first, row_group = unique_rows(key)
+        flat = np.asarray(N.table, np.float64)
+        group = row_group[N.label.reshape(-1)]
+    else:
+        flat = np.asarray(N, np.float64).reshape(-1, 3)
+        key = np.concatenate([mesh.faces.reshape(-1, 1), np.ascontiguousarray(flat).view(np.int64)], axis=1)
+        first, group = unique_rows(key)
     ng = len(first)
-    g = group.reshape(nf, 3)
-    a = np.concatenate([g.reshape(-1), np.roll(g, -1, axis=1).reshape(-1), np.arange(ng)])
-    b = np.concatenate([np.roll(g, -1, axis=1).reshape(-1), g.reshape(-1), np.arange(ng)])
-    adj = coo_matrix((np.ones(len(a)), (a, b)), shape=(ng, ng)).tocsr()
-    deg = np.asarray(adj.sum(axis=1)).ravel()
-    gn = flat[first]
+    count = np.bincount(group, minlength=ng)
+    used = count > 0
+    starts = (np.cumsum(count) - count)[used]
+    every = bool(used.all())
+    face_of = np.argsort(group, kind="stable") // 3      # corners by group: their faces
+    own = 1.0 - count
+    inv_deg = 1.0 / (1.0 + 2.0 * count)
+    corner = [np.ascontiguousarray(group.reshape(nf, 3)[:, j]) for j in range(3)]
+    xyz = [np.ascontiguousarray(flat[first, k]) for k in range(3)]
     for _ in range(iterations):
-        gn = _unit(adj @ gn / deg[:, None])
-    return gn[group].reshape(N.shape)
+        out = []
+        for x in xyz:
+            face_sum = x.take(corner[0])
+            face_sum += x.take(corner[1])
+            face_sum += x.take(corner[2])
+            acc = own * x
+            if every:
+                acc += np.add.reduceat(face_sum.take(face_of), starts)
+            else:
+                acc[used] += np.add.reduceat(face_sum.take(face_of), starts)
+            acc *= inv_deg
+            out.append(acc)
+        length = np.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2])
+        length[length == 0] = 1.0
+        xyz = [c / length for c in out]
+    return np.stack(xyz, axis=1)[group].reshape(nf, 3, 3)

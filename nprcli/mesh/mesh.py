@@ -33,6 +33,10 @@ from nprcli.mesh.topology import (  # noqa: F401  (face_cross, scatter_add, uniq
     winding_flipped,
 )
 
+CARRY_TABLE_FACES = 300_000  # a refinement's edge table is carried over from its parent's from this size,
+CARRY_TABLE_CHANGED = 0.001  # when at most this fraction of the faces changed; else it is made again from
+                             # scratch, which is faster (7 vs 46 ms at 70k faces; 3.5k of 1.4M faces split:
+                             # 3 % faster in all, 2 of 2.5M: 4 % slower)
 
 class _Assembly:
     """Joins cleaned objects into global arrays, filling each object's slice on the threads
@@ -198,7 +202,8 @@ class Mesh:
             if len(extra):
                 lo, hi = np.minimum(lo, extra.min(0)), np.maximum(hi, extra.max(0))
             d["bounds"] = np.stack([lo, hi])
-        if "_edge_table" in pd:
+        if "_edge_table" in pd and len(self.faces) >= CARRY_TABLE_FACES and \
+                len(parent.faces) - nk <= CARRY_TABLE_CHANGED * len(parent.faces):
             table, carried = refined_edge_table(pd["_edge_table"], parent.faces, keep, self.faces, len(self.vertices))
             d["_edge_table"] = table
             if "_winding_flipped" in pd:

@@ -27,13 +27,17 @@ from nprcli.mesh.topology import splice
 
 @dataclass
 class Refined:
-    """A refined mesh with its corner normals (F, 3, 3) and crease edges (ids in mesh.edges)."""
+    """A refined mesh with its corner normals (F, 3, 3) and crease edges (ids in mesh.edges).
+
+    vertex_parents: one (K_l, 2) array per level: the ends of the edge each of that level's new
+    vertices was put on (its ids follow the previous level's; the ends are older vertices)."""
 
     mesh: Mesh
     corner_normals: np.ndarray
     crease_edges: np.ndarray
     levels: int
     faces_split: int
+    vertex_parents: tuple = ()
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -113,6 +117,7 @@ def refine_near_contours(mesh: Mesh, corner_normals: np.ndarray, crease_edges: n
     cur, cn = mesh, corner_normals
     smooth_new = np.zeros(len(mesh.vertices), bool)
     cur_creases = crease_edges
+    parents = []
     near = contour_faces(cur, cn, camera)
     for _ in range(max_levels):
         if not near.any():
@@ -130,6 +135,7 @@ def refine_near_contours(mesh: Mesh, corner_normals: np.ndarray, crease_edges: n
         if not mark.any() or len(cur.faces) + 3 * int(mark.sum()) > max_faces:
             break
         cut = _cut_edges(cur, mark)
+        parents.append(cur.edges[np.flatnonzero(cut)])   # _split's new vertices, in order
         cur, cn, crease_keys, new_smooth, keep = _split(cur, cn, cut, crease_keys)
         n_kept = int(keep.sum())
         kept_near = near[keep]
@@ -142,10 +148,10 @@ def refine_near_contours(mesh: Mesh, corner_normals: np.ndarray, crease_edges: n
         smooth_new = np.concatenate([smooth_new, new_smooth])
         levels += 1
         split += int(mark.sum())
-        cur_creases = _edges_with_keys(cur, crease_keys)
     if levels:
+        cur_creases = _edges_with_keys(cur, crease_keys)
         cn = _geometric_normals_at(cur, cn, smooth_new)
-    return Refined(cur, cn, cur_creases, levels, split)  # levels == 0: the very same mesh
+    return Refined(cur, cn, cur_creases, levels, split, tuple(parents))  # levels == 0: the very same mesh
 
 
 def _geometric_normals_at(mesh: Mesh, cn, vertex_mask: np.ndarray):

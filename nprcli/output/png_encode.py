@@ -27,9 +27,12 @@ COLOUR_TYPES = {1: 0, 2: 4, 3: 2, 4: 6}  # channels -> PNG colour type (grey, gr
 MAX_THREADS = 4
 
 
-def encode_png(pixels: np.ndarray, level: int = LEVEL) -> bytes:
+def encode_png(pixels: np.ndarray, level: int = LEVEL, runs: bool = False) -> bytes:
     """The PNG file of ``pixels``: (H, W, C) or (H, W) uint8, C = 1 grey, 2 grey + alpha,
-    3 RGB, 4 RGBA (straight alpha, as PIL's RGBA)."""
+    3 RGB, 4 RGBA (straight alpha, as PIL's RGBA). ``runs``: deflate looks for runs of one
+    byte only (zlib's Z_RLE): for line drawings on a plain ground, twice as fast and no bigger
+    (the bunny at 4096 x 4096: 0.09 against 0.19 s, 357 against 361 kB); for fills and
+    textures, whose repeats are not runs, up to 12 times bigger."""
     if pixels.dtype != np.uint8:
         raise ValueError(f"PNG pixels must be uint8, not {pixels.dtype}")
     if pixels.ndim == 2:
@@ -46,7 +49,8 @@ def encode_png(pixels: np.ndarray, level: int = LEVEL) -> bytes:
         band = np.empty((min(BAND_ROWS, h - y0), 1 + w * c), np.uint8)
         band[:, 0] = 0  # filter type None
         band[:, 1:] = flat[y0:y0 + len(band)]
-        z = zlib.compressobj(level, zlib.DEFLATED, -15)  # raw deflate: one zlib header for all bands
+        z = zlib.compressobj(level, zlib.DEFLATED, -15, 8,   # raw deflate: one zlib header for all bands
+                             zlib.Z_RLE if runs else zlib.Z_DEFAULT_STRATEGY)
         last = y0 + len(band) >= h
         data = z.compress(band) + z.flush(zlib.Z_FINISH if last else zlib.Z_SYNC_FLUSH)
         return data, zlib.adler32(band), band.size

@@ -391,7 +391,7 @@ def png_large() -> None:
             from nprcli.output.png_encode import encode_png
             pixels = render_pixels(drawing)
             t0 = time.perf_counter()
-            png = encode_png(pixels)
+            png = encode_png(pixels, runs=drawing.fills.raster is None)   # as Drawing.to_png
             enc = time.perf_counter() - t0
             whole = [measured([NPR, "render", str(model), "-o", f"{tmp}/b.png", "--size", "4096x4096",
                                "--style", style]) for _ in range(1 if quick() else 3)]

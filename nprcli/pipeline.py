@@ -152,6 +152,7 @@ class Pipeline:
     @stage
     def refined(self):
         from nprcli.mesh.refine import refine_near_contours
+        self._start_mesh_curvature()
         r = refine_near_contours(self.mesh, self.corner_normals, self.normal_splits, self.camera,
                                  self.features.refine_tolerance)
         self.stats.count("refine_levels", r.levels)
@@ -329,12 +330,31 @@ class Pipeline:
     @stage
     def mesh_curvature(self):
         """Per-vertex curvature tensors of the mesh as loaded (view-independent: kept on the mesh,
-        for every view and frame)."""
+        for every view and frame). When ``refined`` started it on a second thread, this stage's
+        time is only the wait for it."""
         from nprcli.mesh.curvature import LINE_SMOOTH, vertex_curvatures
         kept, key = self.mesh.derived.curvature, (self.features.crease_angle, LINE_SMOOTH)
+        making = self.__dict__.pop("_curvature_making", None)
+        if making is not None:
+            kept[key] = making.result()
         if key not in kept:
             kept[key] = vertex_curvatures(self.mesh, self.corner_normals, smooth=LINE_SMOOTH)
         return kept[key]
+
+    def _start_mesh_curvature(self) -> None:
+        """Estimate the mesh's curvature on a second thread while this one refines: neither
+        needs the other, and both are numpy passes that let go of the GIL. The caches both read
+        are made first, here, so neither thread makes one the other is reading."""
+        from nprcli.mesh.curvature import LINE_SMOOTH, vertex_curvatures
+        if not self.uses_curvature or "mesh_curvature" in self.__dict__ or "_curvature_making" in self.__dict__ \
+                or (self.features.crease_angle, LINE_SMOOTH) in self.mesh.derived.curvature:
+            return
+        from concurrent.futures import ThreadPoolExecutor
+        mesh, cn = self.mesh, self.corner_normals
+        _ = mesh.bounds, mesh.diagonal, mesh.face_areas, mesh.edges, mesh.face_edges
+        pool = ThreadPoolExecutor(max_workers=1)
+        self.__dict__["_curvature_making"] = pool.submit(vertex_curvatures, mesh, cn, smooth=LINE_SMOOTH)
+        pool.shutdown(wait=False)
 
     @stage
     def curvature(self):

@@ -116,7 +116,7 @@ def _med(x) -> float:
 
 def run(models, quick: bool = False) -> None:
     from bench import scenes
-    from nprcli.lines.silhouette_search import DEFAULT_FRACTION
+    from nprcli.lines.silhouette_search import DEFAULT_FRACTION, expected_band_share, search_pays
 
     print(f"## Silhouette search on {FRAMES}-frame turntables: exhaustive vs random (Markosian, seeded frame to "
           "frame), mesh silhouettes")
@@ -130,7 +130,8 @@ def run(models, quick: bool = False) -> None:
     print(f"(fraction {frac}: sampled each frame beside the previous frame's silhouette; wall s per frame, "
           "medians over frames 1-11; recall = found / exhaustive silhouette edges, min over the 12 frames)")
     head = (f"{'scene':22s} {'faces':>8s} {'sil %E':>6s} {'exh s':>7s} {'rnd s':>7s} {'ratio':>6s} "
-            f"{'1st rnd':>7s} {'init':>6s} {'recall n':>8s} {'len':>6s} {'unseeded':>8s} {'tested':>6s} {'faces':>6s}")
+            f"{'1st rnd':>7s} {'init':>6s} {'recall n':>8s} {'len':>6s} {'unseeded':>8s} {'tested':>6s} {'faces':>6s} "
+            f"{'band':>6s} auto")
     print(head)
     whole = []
     for label, path, fov, frames in todo:
@@ -144,13 +145,16 @@ def run(models, quick: bool = False) -> None:
         print(f"{label:22s} {len(mesh.faces):8d} {100 * _med([r['sil'] for r in rows]):6.2f} {exh:7.4f} "
               f"{rnd:7.4f} {rnd / exh:5.2f}x {rows[0]['rnd']:7.4f} {s['init']:6.2f} "
               f"{min(r['n'] for r in rows):8.4f} {min(r['length'] for r in rows):6.4f} {unseeded:8.4f} "
-              f"{100 * _med([r['tested'] for r in rows[1:]]):5.1f}% {100 * _med([r['faces'] for r in rows[1:]]):5.1f}%",
+              f"{100 * _med([r['tested'] for r in rows[1:]]):5.1f}% {100 * _med([r['faces'] for r in rows[1:]]):5.1f}% "
+              f"{100 * expected_band_share(mesh):5.1f}% {'random' if search_pays(mesh) else 'exhaustive'}",
               flush=True)
         if frames:
             whole.append((label, pipeline_frames(mesh, cams, frac, 2 if quick else frames)))
     print("(ratio = random / exhaustive search stage; 1st rnd: the first frame, sampled only; init: the per-mesh "
           "arrays, once; unseeded: min length recall of a fresh search every frame; tested / faces: edges tested and "
-          "faces whose facing was computed, share of the mesh, median frame)")
+          "faces whose facing was computed, share of the mesh, median frame; band: the faces a search must look at "
+          "for a view at random, expected from the mesh alone; auto: what --silhouette-search auto runs, chosen from "
+          "the size and the band)")
     print()
     print("Whole frame (pipeline to strokes: search, edge segments, chains, split, ray-cast visibility), frames "
           "after the first, modes alternating; wall s per frame (median)")

@@ -56,7 +56,7 @@ class Features:
     visibility: str = "rays"               # rays | zbuffer | appel
     method: str = "object"                 # object | image (Sobel edges on the G-buffer)
     image_edges: str = "combined"          # color | depth | normal | combined
-    silhouette_search: str = "exhaustive"  # exhaustive | random (Markosian et al.)
+    silhouette_search: str = "exhaustive"  # exhaustive | random (Markosian et al.) | auto (random where it pays)
     fraction: float = 0.02                 # edges sampled by the random search (tracing adds more)
 
 
@@ -245,15 +245,18 @@ class Pipeline:
     def silhouettes(self) -> np.ndarray:
         """Every mesh silhouette edge (front/back change): tested exhaustively, or found by the
         randomized search (seeded by the previous frame's edges in a sequence)."""
-        if self.features.silhouette_search != "random":
+        mode = self.features.silhouette_search
+        if mode not in ("random", "auto"):
             edges = ft.silhouette_edges(self.surface, self.camera)
             self.stats.count("edges_tested", len(self.surface.edges))
             self.stats.count("faces_evaluated", len(self.surface.faces))
             return edges
         from nprcli.lines.silhouette_search import SilhouetteTracker
-        if self.tracker is None or self.tracker.mesh is not self.surface:
-            self.tracker = SilhouetteTracker(self.surface, self.features.fraction)
+        if self.tracker is None or self.tracker.mesh is not self.surface or self.tracker.auto != (mode == "auto"):
+            self.tracker = SilhouetteTracker(self.surface, self.features.fraction, auto=mode == "auto")
         found = self.tracker.frame(self.camera)
+        self.stats.count("silhouette_search_random" if not self.tracker.exhaustive else
+                         "silhouette_search_exhaustive", 1)
         self.stats.count("edges_tested", found.edges_tested)
         self.stats.count("faces_evaluated", found.faces_evaluated)
         return found.edges

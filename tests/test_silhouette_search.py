@@ -180,3 +180,50 @@ def test_pipeline_carries_the_tracker_and_skips_it_for_crease_silhouettes(bunny)
     auto = Pipeline(bunny, cams[0], Features(refine_tolerance=None, silhouette_search="random"), Stats())
     _ = auto.edge_features
     assert auto.tracker is None and "edges_tested" not in auto.stats.counts
+
+
+def test_auto_searches_only_big_smooth_meshes(monkeypatch):
+    """auto: the search where its band is a few percent of a big mesh, else every edge; the
+    exhaustive frames give exactly the exhaustive test's edges."""
+    from nprcli.lines import silhouette_search as ss
+    from nprcli.lines.features import silhouette_edges
+    from nprcli.mesh.load import load_objects
+    from nprcli.mesh.mesh import Mesh
+
+    smooth = as_mesh(icosphere(5, 1.0))                      # 20k faces, every dihedral tiny
+    rough = Mesh.from_objects(load_objects(MODELS / "stanford-bunny.obj"))
+    assert ss.expected_band_share(smooth) < 0.05 < ss.expected_band_share(rough)
+    assert not ss.search_pays(smooth)                        # too small
+    monkeypatch.setattr(ss, "SEARCH_MIN_FACES", 10_000)
+    assert ss.search_pays(smooth) and not ss.search_pays(rough)
+    for mesh, exhaustive in ((smooth, False), (rough, True)):
+        tracker = ss.SilhouetteTracker(mesh, auto=True)
+        assert tracker.exhaustive == exhaustive
+        for view in ((30.0, 20.0), (60.0, 20.0)):
+            cam = orbit_camera(mesh.vertices, 400, 400, view=view)
+            r = tracker.frame(cam)
+            if exhaustive:
+                assert np.array_equal(r.edges, silhouette_edges(mesh, cam))
+                assert r.faces_evaluated == len(mesh.faces)
+            else:
+                assert r.faces_evaluated < len(mesh.faces) / 2
+                assert ss.recall(mesh, cam, r.edges, silhouette_edges(mesh, cam)) > 0.95
+
+
+def test_cli_auto_says_what_it_ran(tmp_path):
+    """`--silhouette-search auto` on the bunny (small, rough: exhaustive) gives the exhaustive
+    drawing, and --stats says which search ran."""
+    import json
+
+    from tests.support import npr
+    style = tmp_path / "mesh-silhouettes.yaml"
+    style.write_text("features:\n  silhouette: true\n")
+    outs = {}
+    for mode in ("exhaustive", "auto", "random"):
+        out, stats = tmp_path / f"{mode}.svg", tmp_path / f"{mode}.json"
+        npr("render", MODELS / "stanford-bunny.obj", "--style", style, "--silhouette-search", mode,
+            "-o", out, "--stats", stats, check=True)
+        outs[mode] = (out.read_bytes(), json.loads(stats.read_text())["counts"])
+    assert outs["auto"][0] == outs["exhaustive"][0]
+    assert outs["auto"][1].get("silhouette_search_exhaustive") == 1
+    assert outs["random"][1].get("silhouette_search_random") == 1

@@ -81,8 +81,9 @@ def main(verbose, quiet):
 @click.option("--visibility", "visibility", type=click.Choice(["rays", "zbuffer", "appel"]), default="rays",
               show_default=True, help="rays: one Embree ray per elementary segment (exact); zbuffer: depth "
               "buffer comparison; appel: one ray per chain, QI propagated at crossings.")
-@click.option("--silhouette-search", type=click.Choice(["exhaustive", "random"]), default="exhaustive",
-              show_default=True, help="random: Markosian et al.'s randomized search (seeded by the previous frame).")
+@click.option("--silhouette-search", type=click.Choice(["exhaustive", "random", "auto"]), default="exhaustive",
+              show_default=True, help="random: Markosian et al.'s randomized search (seeded by the previous frame); "
+                                      "auto: random where it is likely faster (big smooth meshes), else exhaustive.")
 @click.option("--fraction", type=click.FloatRange(0, 1, min_open=True), default=0.02, show_default=True,
               help="With --silhouette-search random: fraction of edges sampled (tracing the loops found "
                    "tests more; --stats counts all).")

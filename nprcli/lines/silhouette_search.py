@@ -40,6 +40,8 @@ from nprcli.camera import Camera
 from nprcli.mesh.mesh import Mesh
 
 DEFAULT_FRACTION = 0.02
+SEARCH_MIN_FACES = 200_000   # "auto" searches meshes this big (below, numpy's per-round overhead loses) ...
+SEARCH_MAX_BAND = 0.05       # ... whose expected band is at most this share of the faces (see search_pays)
 WEIGHT_POWER = 2.0
 COHERENT_FRACTION = 1.0  # of the random fraction, sampled again each later frame
 BAND = 1.0               # the band takes faces with |cos| under BAND x their chord bound
@@ -279,23 +281,58 @@ def coherent_search(mesh: Mesh, camera: Camera, previous: np.ndarray, fraction: 
     return _search_frame(sm, _Stamps(sm), camera, previous, fraction, rng, band)
 
 
+def expected_band_share(mesh: Mesh) -> float:
+    """The share of the faces a frame's search must look at, at least, for a view direction
+    at random: the band of faces whose |cos(normal, view)| is under their chord bound (see
+    the module notes) holds a face with probability min(bound, 1), |cos| being uniform on
+    [0, 1] over directions. View-independent: a smooth mesh's band is thin (fertility
+    subdivided: 1.5 %), a scan's noise makes it wide (the bunny: 17 %)."""
+    if len(mesh.faces) == 0:
+        return 0.0
+    chord = np.sqrt(np.maximum(2.0 - 2.0 * mesh.edge_cos_dihedral, 0.0))
+    chord[mesh.edge_face_count != 2] = 0.0
+    return float(np.minimum(chord[mesh.face_edges].max(axis=1), 1.0).mean())
+
+
+def search_pays(mesh: Mesh) -> bool:
+    """Whether the randomized search is likely to beat the exhaustive test on this mesh: a face
+    it looks at costs it about 7 times what the exhaustive pass pays (0.5 against 0.07 us,
+    measured on 2.3-2.5M-face turntables) and it looks at 2-5 times its band, so it pays
+    only where the band is a few percent of a big mesh."""
+    return len(mesh.faces) >= SEARCH_MIN_FACES and expected_band_share(mesh) <= SEARCH_MAX_BAND
+
+
 @dataclass
 class SilhouetteTracker:
     """Frame-to-frame search over one mesh: the first frame searches at random, later ones
-    start from the previous frame's silhouette. The per-mesh arrays and stamps are made once."""
+    start from the previous frame's silhouette. The per-mesh arrays and stamps are made once.
+
+    ``auto``: search only where it pays (see ``search_pays``, decided once per mesh), else
+    test every edge each frame (``exhaustive`` says which)."""
 
     mesh: Mesh
     fraction: float = DEFAULT_FRACTION
     seed: int = 0
     previous: np.ndarray | None = None
     history: list = field(default_factory=list)
+    auto: bool = False
 
     def __post_init__(self):
+        self.exhaustive = self.auto and not search_pays(self.mesh)
+        if self.exhaustive:
+            return
         self._search_mesh = SearchMesh(self.mesh)
         self._stamps = _Stamps(self._search_mesh)
         self._rng = np.random.default_rng(self.seed)
 
     def frame(self, camera: Camera) -> SearchResult:
+        if self.exhaustive:
+            from nprcli.lines.features import silhouette_edges
+            edges = silhouette_edges(self.mesh, camera)
+            r = SearchResult(edges, len(self.mesh.edges), len(edges), 0, len(self.mesh.faces))
+            self.previous = edges
+            self.history.append(r)
+            return r
         r = _search_frame(self._search_mesh, self._stamps, camera, self.previous, self.fraction, self._rng, True)
         self.previous = r.edges
         self.history.append(r)

@@ -84,3 +84,18 @@ def test_bad_pixels_are_refused():
         encode_png(np.zeros((2, 2, 5), np.uint8))
     with pytest.raises(ValueError):
         encode_png(np.zeros((0, 2, 4), np.uint8))
+
+
+@pytest.mark.parametrize("style", ["default", "toon"])
+def test_drawing_png_holds_its_pixels(style):
+    """Lines alone are deflated for runs, fills with the default strategy: either way the file
+    holds exactly the rasterized pixels."""
+    import nprcli
+    from nprcli.output.png import render_pixels
+    from tests.support import MODELS
+
+    d = nprcli.render(MODELS / "spot.obj", style=style, size=(300, 240))
+    assert (d.fills.raster is None) == (style == "default")
+    read = Image.open(io.BytesIO(d.to_png()))
+    read.load()
+    np.testing.assert_array_equal(np.asarray(read), render_pixels(d))

@@ -159,3 +159,45 @@ def test_suggestive_curvature_is_the_mesh_s_at_every_size():
     assert np.array_equal(got[0].k1[:nv], got[1].k1[:nv]) and np.array_equal(got[0].dcurv[:nv], got[1].dcurv[:nv])
     ref = vertex_curvatures(mesh, Pipeline(mesh, cam, Features()).corner_normals, smooth=LINE_SMOOTH)
     assert np.array_equal(got[0].k1[:nv], ref.k1)
+
+
+def _apart(mesh, copies=4, gap=3.0):
+    """``copies`` translated copies of a mesh side by side, as one object."""
+    from nprcli.mesh.shapes import as_mesh
+    step = gap * float(np.ptp(mesh.vertices[:, 0]))
+    v = np.concatenate([mesh.vertices + [k * step, 0.0, 0.0] for k in range(copies)])
+    f = np.concatenate([mesh.faces + k * len(mesh.vertices) for k in range(copies)])
+    return as_mesh((v, f))
+
+
+def test_smoothing_is_relative_to_a_part_not_the_scene():
+    """A scene of parts merged into one object smooths each part as much as the part alone: the
+    rounds come from the largest part's diagonal (the scene's would be several times more)."""
+    from nprcli.mesh.curvature import part_diagonal, smoothing_iterations
+    one = nprcli.load(MODELS / "spot.obj")
+    many = _apart(one)
+    assert part_diagonal(one) == one.diagonal
+    assert np.isclose(part_diagonal(many), one.diagonal, rtol=1e-9)
+    assert many.diagonal > 3 * one.diagonal
+    assert smoothing_iterations(many, LINE_SMOOTH) == smoothing_iterations(one, LINE_SMOOTH)
+    a = vertex_curvatures(one, smooth=LINE_SMOOTH)
+    b = vertex_curvatures(many, smooth=LINE_SMOOTH)
+    nv = len(one.vertices)
+    for k in range(4):   # every copy: the part's own curvature
+        assert np.allclose(b.k1[k * nv:(k + 1) * nv], a.k1, rtol=1e-9, atol=1e-9)
+
+
+def test_blocks_give_the_whole_mesh_s_curvature(monkeypatch):
+    """The per-face passes in blocks (big meshes) sum the same terms in another order only."""
+    from nprcli.mesh import curvature
+    mesh = nprcli.load(MODELS / "spot.obj")
+    cn = mesh.corner_normals(mesh.crease_edges(30.0))
+    whole = vertex_curvatures(mesh, cn, smooth=LINE_SMOOTH)
+    monkeypatch.setattr(curvature, "BLOCK_FACES", 1000)
+    assert len(curvature._blocks(len(mesh.faces))) > 3
+    parts = vertex_curvatures(mesh, cn, smooth=LINE_SMOOTH)
+    scale = np.abs(whole.k1).max()
+    for name in ("k1", "k2", "dcurv"):
+        assert np.allclose(getattr(parts, name), getattr(whole, name), rtol=1e-9, atol=1e-9 * scale * 10)
+    assert np.allclose(np.abs((parts.d1 * whole.d1).sum(1)), 1.0, atol=1e-6)
+    assert np.array_equal(parts.area > 0, whole.area > 0)

@@ -24,6 +24,7 @@ from nprcli.mesh.mesh import Mesh, scatter_add
 
 MAX_SMOOTH_ITERATIONS = 200
 LINE_SMOOTH = 0.015  # normal smoothing (fraction of the diagonal) for suggestive contours and ridges
+BLOCK_FACES = 131_072  # faces per block of the per-face passes (one block: the whole mesh, up to this)
 NEXT = np.array([1, 2, 0])
 PREV = np.array([2, 0, 1])
 
@@ -83,12 +84,13 @@ def _unit(v):
     return v / np.where(n > 0, n, 1.0)[..., None]
 
 
-def corner_areas(mesh: Mesh) -> np.ndarray:
+def corner_areas(mesh: Mesh, block: slice = slice(None)) -> np.ndarray:
     """(F, 3) Voronoi area of each face corner (Meyer et al. 2003, as in trimesh2): the
-    circumcentric split for acute triangles, half / quarter splits for obtuse ones."""
-    x = mesh.vertices[mesh.faces]
+    circumcentric split for acute triangles, half / quarter splits for obtuse ones. ``block``:
+    of those faces only."""
+    x = mesh.vertices[mesh.faces[block]]
     e = np.stack([x[:, 2] - x[:, 1], x[:, 0] - x[:, 2], x[:, 1] - x[:, 0]], axis=1)  # edge j opposite corner j
-    area = mesh.face_areas
+    area = mesh.face_areas[block]
     l2 = _dot(e, e)
     bcw = l2 * (l2[:, [1, 2, 0]] + l2[:, [2, 0, 1]] - l2)  # barycentric weights of the circumcentre
     out = np.zeros_like(l2)
@@ -108,6 +110,12 @@ def corner_areas(mesh: Mesh) -> np.ndarray:
     out[~np.isfinite(out)] = 0.0
     out[area <= mesh.area_epsilon] = 0.0
     return out
+
+
+def _blocks(n: int):
+    """Slices of ``BLOCK_FACES`` faces covering range(n): per-face temporaries stay small (a
+    big mesh's would be hundreds of MB each, and this VM pays for every fresh page)."""
+    return [slice(s, min(s + BLOCK_FACES, n)) for s in range(0, max(n, 1), BLOCK_FACES)]
 
 
 def _rotated_frame_in_face(faces: np.ndarray, vertex_frame, face_frame):
@@ -177,15 +185,37 @@ def _tridiag(diag: list, off: np.ndarray, rhs: list, ok: np.ndarray) -> list:
 
 
 def smoothing_iterations(mesh: Mesh, sigma: float) -> int:
-    """One-ring averaging rounds whose spread is about ``sigma`` (a fraction of the diagonal):
-    n rounds spread a value over sigma ~ l sqrt(3 n / 7), l the mean edge length."""
+    """One-ring averaging rounds whose spread is about ``sigma`` (a fraction of the diagonal of
+    the mesh's largest part, see ``part_diagonal``): n rounds spread a value over
+    sigma ~ l sqrt(3 n / 7), l the mean edge length."""
     if sigma <= 0 or len(mesh.edges) == 0:
         return 0
     e = mesh.vertices[mesh.edges]
     mean_edge = float(np.sqrt(((e[:, 1] - e[:, 0]) ** 2).sum(1)).mean())
     if mean_edge <= 0:
         return 0
-    return int(min(MAX_SMOOTH_ITERATIONS, np.ceil(7.0 / 3.0 * (sigma * mesh.diagonal / mean_edge) ** 2)))
+    return int(min(MAX_SMOOTH_ITERATIONS, np.ceil(7.0 / 3.0 * (sigma * part_diagonal(mesh) / mean_edge) ** 2)))
+
+
+def part_diagonal(mesh: Mesh) -> float:
+    """The bounding-box diagonal of the mesh's largest connected part (most faces; the one
+    with the smallest vertex id among equals): the size smoothing is relative to. For one
+    connected surface it is the mesh's diagonal; for a scene of many parts merged into one
+    file it is a part's, not the scene's, which would smooth each part over many times its
+    own detail (and take hundreds of rounds)."""
+    from nprcli.mesh.mesh import _joined_groups
+
+    if len(mesh.faces) == 0:
+        return mesh.diagonal
+    e = mesh.edges
+    root = _joined_groups(np.arange(len(mesh.vertices)), e[:, 0], e[:, 1])
+    face_root = root[mesh.faces[:, 0]]
+    count = np.bincount(face_root)
+    if count.max() == len(mesh.faces):   # one part
+        return mesh.diagonal
+    part = np.unique(mesh.faces[face_root == int(np.argmax(count))])
+    v = mesh.vertices[part]
+    return float(np.linalg.norm(v.max(0) - v.min(0))) or mesh.diagonal
 
 
 def vertex_curvatures(mesh: Mesh, corner_normals: np.ndarray | None = None,
@@ -206,15 +236,19 @@ def vertex_curvatures(mesh: Mesh, corner_normals: np.ndarray | None = None,
         N = _smooth_corner_normals(mesh, corner_normals, rounds)
     else:
         N = np.asarray(corner_normals, np.float64)
-    x = mesh.vertices[f]
-    ca = corner_areas(mesh)                                    # (F, 3)
-    flat_v = f.reshape(-1)
-    point_area = np.bincount(flat_v, weights=ca.reshape(-1), minlength=nv)
+    blocks = _blocks(nf)
+    ca = np.empty((nf, 3))
+    point_area, nrm, fallback = np.zeros(nv), np.zeros((nv, 3)), np.zeros((nv, 3))
+    for blk in blocks:   # corner areas, and the vertex normals' sums
+        ca[blk] = c = corner_areas(mesh, blk)
+        fv, Nb = f[blk].reshape(-1), N[blk]
+        point_area += np.bincount(fv, weights=c.reshape(-1), minlength=nv)
+        nrm += scatter_add(fv, (Nb * c[..., None]).reshape(-1, 3), nv)
+        fallback += scatter_add(fv, Nb.reshape(-1, 3), nv)
     wgt = ca / np.where(point_area > 0, point_area, 1.0)[f]    # (F, 3) corner weights
+    del ca
 
     # vertex frame: normal = corner-area weighted corner normals; any tangent
-    nrm = scatter_add(flat_v, (N * ca[..., None]).reshape(-1, 3), nv)
-    fallback = scatter_add(flat_v, N.reshape(-1, 3), nv)
     nrm = np.where((_dot(nrm, nrm) > 0)[:, None], nrm, fallback)
     nrm = _unit(nrm)
     nrm[_dot(nrm, nrm) == 0] = (0.0, 0.0, 1.0)
@@ -223,44 +257,63 @@ def vertex_curvatures(mesh: Mesh, corner_normals: np.ndarray | None = None,
     pu = _unit(_cross(axis, nrm))
     pv = _cross(nrm, pu)
 
-    # face frames (t, b) and edge coordinates
-    e = np.stack([x[:, 2] - x[:, 1], x[:, 0] - x[:, 2], x[:, 1] - x[:, 0]], axis=1)  # (F, 3, 3)
-    t = _unit(e[:, 0])
-    fn = _unit(_cross(e[:, 0], e[:, 1]))
-    b = _cross(fn, t)
-    eu, ev = _dot(e, t[:, None]), _dot(e, b[:, None])          # (F, 3)
-    ok = (mesh.face_areas > mesh.area_epsilon) & np.isfinite(eu).all(1) & np.isfinite(ev).all(1)
-    uu, uv, vv = (eu * eu).sum(1), (eu * ev).sum(1), (ev * ev).sum(1)
-
-    # II per face from normal differences: tridiagonal normal equations
-    dn = N[:, PREV] - N[:, NEXT]
-    dnu, dnv = _dot(dn, t[:, None]), _dot(dn, b[:, None])
-    fe, ff, fg = _tridiag([uu, uu + vv, vv], uv,
-                          [(dnu * eu).sum(1), (dnu * ev + dnv * eu).sum(1), (dnv * ev).sum(1)], ok)
-
-    # one frame rotation per corner: the vertex frame (pu, pv) into the face plane, in (t, b)
-    m00, m01, m10, m11 = _rotated_frame_in_face(f, (pu, pv, nrm), (t, b, fn))
-    w = (wgt * ok[:, None]).reshape(-1)
-    ku, kuv, kv = _project_II(np.repeat(fe, 3), np.repeat(ff, 3), np.repeat(fg, 3), (m00, m01, m10, m11))
-    acc = scatter_add(flat_v, np.stack([ku * w, kuv * w, kv * w], axis=1), nv)
+    acc = np.zeros((nv, 3))
+    kept = None   # one block's face frames serve both passes; a big mesh's are made again
+    for blk in blocks:   # II per face, rotated into its corners' vertex frames and summed there
+        fr = kept = _FaceFrames(mesh, blk, wgt, (pu, pv, nrm))
+        # II per face from normal differences: tridiagonal normal equations
+        Nb = N[blk]
+        dn = Nb[:, PREV] - Nb[:, NEXT]
+        dnu, dnv = _dot(dn, fr.t[:, None]), _dot(dn, fr.b[:, None])
+        eu, ev = fr.eu, fr.ev
+        fe, ff, fg = _tridiag([fr.uu, fr.uu + fr.vv, fr.vv], fr.uv,
+                              [(dnu * eu).sum(1), (dnu * ev + dnv * eu).sum(1), (dnv * ev).sum(1)], fr.ok)
+        w = fr.w
+        ku, kuv, kv = _project_II(np.repeat(fe, 3), np.repeat(ff, 3), np.repeat(fg, 3), fr.m)
+        acc += scatter_add(f[blk].reshape(-1), np.stack([ku * w, kuv * w, kv * w], axis=1), nv)
     k1, k2, d1, d2 = _diagonalize(acc[:, 0], acc[:, 1], acc[:, 2], pu, pv, nrm)
-
     # (d1, d2) in (pu, pv) per vertex, so the rotated principal frame is A @ M per corner
-    a00, a01, a10, a11 = _dot(d1, pu)[flat_v], _dot(d1, pv)[flat_v], _dot(d2, pu)[flat_v], _dot(d2, pv)[flat_v]
-    q00, q01 = a00 * m00 + a01 * m10, a00 * m01 + a01 * m11    # rotated d1 in (t, b)
-    q10, q11 = a10 * m00 + a11 * m10, a10 * m01 + a11 * m11    # rotated d2 in (t, b)
+    A = (_dot(d1, pu), _dot(d1, pv), _dot(d2, pu), _dot(d2, pv))
 
-    # derivative tensor: the vertex tensors in the face frame, differenced along the edges
-    cu, cuv, cv = _project_II(k1[flat_v], 0.0, k2[flat_v], (q00, q10, q01, q11))
-    cII = np.stack([cu, cuv, cv], axis=1).reshape(nf, 3, 3)    # (F, corner, [uu, uv, vv])
-    dII = cII[:, PREV] - cII[:, NEXT]                          # (F, edge, 3)
-    fC = _tridiag([uu, uu + vv, uu + vv, vv], uv,
-                  [(eu * dII[..., 0]).sum(1), (ev * dII[..., 0] + eu * dII[..., 1]).sum(1),
-                   (ev * dII[..., 1] + eu * dII[..., 2]).sum(1), (ev * dII[..., 2]).sum(1)], ok)
-    fC = np.repeat(np.stack(fC, axis=1), 3, axis=0)
-    vc = _project_C(fC, (q00, q01, q10, q11)) * w[:, None]
-    dcurv = scatter_add(flat_v, vc, nv)
+    dcurv = np.zeros((nv, 4))
+    for blk in blocks:   # the derivative tensor: the vertex tensors in the face frame, differenced along the edges
+        fr = kept if len(blocks) == 1 else _FaceFrames(mesh, blk, wgt, (pu, pv, nrm))
+        fv = f[blk].reshape(-1)
+        m00, m01, m10, m11 = fr.m
+        a00, a01, a10, a11 = (a[fv] for a in A)
+        q00, q01 = a00 * m00 + a01 * m10, a00 * m01 + a01 * m11    # rotated d1 in (t, b)
+        q10, q11 = a10 * m00 + a11 * m10, a10 * m01 + a11 * m11    # rotated d2 in (t, b)
+        cu, cuv, cv = _project_II(k1[fv], 0.0, k2[fv], (q00, q10, q01, q11))
+        cII = np.stack([cu, cuv, cv], axis=1).reshape(-1, 3, 3)    # (F, corner, [uu, uv, vv])
+        dII = cII[:, PREV] - cII[:, NEXT]                          # (F, edge, 3)
+        eu, ev, uu, uv, vv = fr.eu, fr.ev, fr.uu, fr.uv, fr.vv
+        fC = _tridiag([uu, uu + vv, uu + vv, vv], uv,
+                      [(eu * dII[..., 0]).sum(1), (ev * dII[..., 0] + eu * dII[..., 1]).sum(1),
+                       (ev * dII[..., 1] + eu * dII[..., 2]).sum(1), (ev * dII[..., 2]).sum(1)], fr.ok)
+        fC = np.repeat(np.stack(fC, axis=1), 3, axis=0)
+        vc = _project_C(fC, (q00, q01, q10, q11)) * fr.w[:, None]
+        dcurv += scatter_add(fv, vc, nv)
     return Curvature(k1, k2, d1, d2, nrm, dcurv, point_area)
+
+
+class _FaceFrames:
+    """Per face of a block: the frame (t, b) in its plane, its edges in it (eu, ev (K, 3), and
+    uu, uv, vv their sums of products), ok (a face with area and finite coordinates), the corner
+    weights w (3K,) (zero on faces not ok), and m: each corner's vertex frame rotated into the
+    face, in (t, b) (see ``_rotated_frame_in_face``)."""
+
+    def __init__(self, mesh: Mesh, blk: slice, wgt: np.ndarray, vertex_frame):
+        f = mesh.faces[blk]
+        x = mesh.vertices[f]
+        e = np.stack([x[:, 2] - x[:, 1], x[:, 0] - x[:, 2], x[:, 1] - x[:, 0]], axis=1)  # (F, 3, 3)
+        self.t = t = _unit(e[:, 0])
+        fn = _unit(_cross(e[:, 0], e[:, 1]))
+        self.b = b = _cross(fn, t)
+        self.eu, self.ev = eu, ev = _dot(e, t[:, None]), _dot(e, b[:, None])          # (F, 3)
+        self.ok = ok = (mesh.face_areas[blk] > mesh.area_epsilon) & np.isfinite(eu).all(1) & np.isfinite(ev).all(1)
+        self.uu, self.uv, self.vv = (eu * eu).sum(1), (eu * ev).sum(1), (ev * ev).sum(1)
+        self.m = _rotated_frame_in_face(f, vertex_frame, (t, b, fn))
+        self.w = (wgt[blk] * ok[:, None]).reshape(-1)
 
 
 def _diagonalize(ku, kuv, kv, pu, pv, nrm):
@@ -315,17 +368,22 @@ def _smooth_corner_normals(mesh: Mesh, N, iterations: int) -> np.ndarray:
     inv_deg = 1.0 / (1.0 + 2.0 * count)
     corner = [np.ascontiguousarray(group.reshape(nf, 3)[:, j]) for j in range(3)]
     xyz = [np.ascontiguousarray(flat[first, k]) for k in range(3)]
+    # the rounds' arrays, made once: a big mesh's are tens of MB, and fresh pages cost here
+    face_sum, other, gathered, summed = np.empty(nf), np.empty(nf), np.empty(3 * nf), np.empty(len(starts))
     for _ in range(iterations):
         out = []
         for x in xyz:
-            face_sum = x.take(corner[0])
-            face_sum += x.take(corner[1])
-            face_sum += x.take(corner[2])
+            np.take(x, corner[0], out=face_sum)
+            for c in corner[1:]:
+                np.take(x, c, out=other)
+                face_sum += other
+            np.take(face_sum, face_of, out=gathered)
+            np.add.reduceat(gathered, starts, out=summed)
             acc = own * x
             if every:
-                acc += np.add.reduceat(face_sum.take(face_of), starts)
+                acc += summed
             else:
-                acc[used] += np.add.reduceat(face_sum.take(face_of), starts)
+                acc[used] += summed
             acc *= inv_deg
             out.append(acc)
         length = np.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2])

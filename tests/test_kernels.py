@@ -339,3 +339,20 @@ def test_find_copies_same(monkeypatch):
     a, b = both(monkeypatch, run)
     assert (a != np.arange(len(a))).sum() >= 4   # copies found
     assert_same(a, b)
+
+
+@pytest.mark.parametrize("model", ["stanford-bunny.obj", "fandisk.obj", "truck.obj"])
+def test_normal_smoothing_kernel_matches_numpy(monkeypatch, model):
+    """Curvature's normal smoothing, compiled (big meshes) and in numpy: the same bits, on a
+    scan, a CAD part with crease-split normals and an open non-manifold model."""
+    from nprcli.mesh.curvature import LINE_SMOOTH, _smooth_corner_normals, smoothing_iterations, vertex_curvatures
+    from nprcli.mesh.load import load_objects
+    monkeypatch.setenv("NPR_JIT", "1")
+    assert jit.kernels("curvature", 0) is not None
+    mesh = Mesh.from_objects(load_objects(MODELS / model))
+    cn = mesh.corner_normals(mesh.crease_edges(30.0))
+    rounds = max(3, smoothing_iterations(mesh, LINE_SMOOTH))
+    a, b = both(monkeypatch, lambda: _smooth_corner_normals(mesh, cn, rounds))
+    assert_same(a, b)
+    a, b = both(monkeypatch, lambda: vertex_curvatures(mesh, cn, smooth=LINE_SMOOTH).dcurv)
+    assert_same(a, b)

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nprcli import jit
 from nprcli.mesh.corners import CornerNormals
 from nprcli.mesh.mesh import Mesh, scatter_add
 
@@ -344,7 +345,8 @@ def _smooth_corner_normals(mesh: Mesh, N, iterations: int) -> np.ndarray:
 
     A round gives each group the mean of itself and, for each of its corners, the face's two
     other corners: (1 - c) n + sum over its faces of the face's corner sum, over 1 + 2c, for a
-    group of c corners; normalized. Per coordinate, as 1D gathers and one reduceat."""
+    group of c corners; normalized. Per coordinate: three gathers and one bincount (big meshes:
+    the compiled kernel, the same sums in the same order)."""
     from nprcli.mesh.mesh import unique_rows
 
     nf = len(mesh.faces)
@@ -360,16 +362,16 @@ def _smooth_corner_normals(mesh: Mesh, N, iterations: int) -> np.ndarray:
         first, group = unique_rows(key)
     ng = len(first)
     count = np.bincount(group, minlength=ng)
-    used = count > 0
-    starts = (np.cumsum(count) - count)[used]
-    every = bool(used.all())
-    face_of = np.argsort(group, kind="stable") // 3      # corners by group: their faces
     own = 1.0 - count
     inv_deg = 1.0 / (1.0 + 2.0 * count)
+    k = jit.kernels("curvature", nf)
+    if k is not None:   # the same rounds, compiled: one pass over the faces each
+        xyz = k.smooth_rounds(np.array(flat[first], np.float64), np.ascontiguousarray(group.reshape(nf, 3)),
+                              own, inv_deg, iterations)
+        return xyz[group].reshape(nf, 3, 3)
     corner = [np.ascontiguousarray(group.reshape(nf, 3)[:, j]) for j in range(3)]
     xyz = [np.ascontiguousarray(flat[first, k]) for k in range(3)]
-    # the rounds' arrays, made once: a big mesh's are tens of MB, and fresh pages cost here
-    face_sum, other, gathered, summed = np.empty(nf), np.empty(nf), np.empty(3 * nf), np.empty(len(starts))
+    face_sum, other = np.empty(nf), np.empty(nf)   # made once: a big mesh's are tens of MB
     for _ in range(iterations):
         out = []
         for x in xyz:
@@ -377,13 +379,8 @@ def _smooth_corner_normals(mesh: Mesh, N, iterations: int) -> np.ndarray:
             for c in corner[1:]:
                 np.take(x, c, out=other)
                 face_sum += other
-            np.take(face_sum, face_of, out=gathered)
-            np.add.reduceat(gathered, starts, out=summed)
-            acc = own * x
-            if every:
-                acc += summed
-            else:
-                acc[used] += summed
+            acc = own * x   # + each corner's face sum, in corner order (bincount adds in order)
+            acc += np.bincount(group, weights=np.repeat(face_sum, 3), minlength=ng)
             acc *= inv_deg
             out.append(acc)
         length = np.sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2])

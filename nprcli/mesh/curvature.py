@@ -10,7 +10,8 @@ fitted the same way, from the differences of the vertex tensors along the edges.
 Sign convention: II = dn/dx with the mesh's outward normals, so a convex bump (a sphere) has
 positive curvature and a saddle has k1 > 0 > k2.
 
-Everything is vectorized over faces / corners (numpy only): ~0.2 s for 100k faces.
+Everything is vectorized over faces / corners, in blocks for big meshes: ~0.2 s for 70k faces;
+the normal smoothing is compiled for big meshes (nprcli/kernels/curvature).
 """
 
 from __future__ import annotations
@@ -225,8 +226,9 @@ def vertex_curvatures(mesh: Mesh, corner_normals: np.ndarray | None = None,
 
     corner_normals (F, 3, 3): the normals whose differences define II (default: smooth
     area-weighted vertex normals); pass crease-split normals so a crease does not read as a huge
-    curvature. ``smooth`` > 0 first smooths the normals over about that fraction of the bounding
-    diagonal (repeated one-ring averaging; for noisy scans, ~0.005).
+    curvature. ``smooth`` > 0 first smooths the normals over about that fraction of the largest
+    part's bounding diagonal (repeated one-ring averaging; for noisy scans, ~0.005). Big meshes
+    go through the per-face passes in blocks of ``BLOCK_FACES``.
     """
     f = mesh.faces
     nv, nf = len(mesh.vertices), len(f)

@@ -330,13 +330,19 @@ class Pipeline:
     def uses_curvature(self) -> bool:
         return self.draws("suggestive") or self.draws("ridge") or self.draws("valley")
 
+    @property
+    def _curvature_key(self) -> tuple:
+        """What the mesh's kept curvature depends on: the normals' crease angle, the smoothing."""
+        from nprcli.mesh.curvature import LINE_SMOOTH
+        return (self.features.crease_angle, LINE_SMOOTH)
+
     @stage
     def mesh_curvature(self):
         """Per-vertex curvature tensors of the mesh as loaded (view-independent: kept on the mesh,
         for every view and frame). When ``refined`` started it on a second thread, this stage's
         time is only the wait for it."""
         from nprcli.mesh.curvature import LINE_SMOOTH, vertex_curvatures
-        kept, key = self.mesh.derived.curvature, (self.features.crease_angle, LINE_SMOOTH)
+        kept, key = self.mesh.derived.curvature, self._curvature_key
         making = self.__dict__.pop("_curvature_making", None)
         if making is not None:
             kept[key] = making.result()
@@ -350,7 +356,7 @@ class Pipeline:
         are made first, here, so neither thread makes one the other is reading."""
         from nprcli.mesh.curvature import LINE_SMOOTH, vertex_curvatures
         if not self.uses_curvature or "mesh_curvature" in self.__dict__ or "_curvature_making" in self.__dict__ \
-                or (self.features.crease_angle, LINE_SMOOTH) in self.mesh.derived.curvature:
+                or self._curvature_key in self.mesh.derived.curvature:
             return
         from concurrent.futures import ThreadPoolExecutor
         mesh, cn = self.mesh, self.corner_normals

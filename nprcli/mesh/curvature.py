@@ -81,6 +81,14 @@ def _cross(a, b):
                      a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
 
 
+def _across(n):
+    """(K, 3) a vector across each of the normals n (K, 3) (not unit): n crossed into the
+    coordinate axis it has the least of."""
+    axis = np.zeros_like(n)
+    axis[np.arange(len(n)), np.argmin(np.abs(n), axis=1)] = 1.0
+    return _cross(axis, n)
+
+
 def _unit(v):
     n = np.sqrt(_dot(v, v))
     return v / np.where(n > 0, n, 1.0)[..., None]
@@ -255,9 +263,7 @@ def vertex_curvatures(mesh: Mesh, corner_normals: np.ndarray | None = None,
     nrm = np.where((_dot(nrm, nrm) > 0)[:, None], nrm, fallback)
     nrm = _unit(nrm)
     nrm[_dot(nrm, nrm) == 0] = (0.0, 0.0, 1.0)
-    axis = np.zeros_like(nrm)
-    axis[np.arange(nv), np.argmin(np.abs(nrm), axis=1)] = 1.0
-    pu = _unit(_cross(axis, nrm))
+    pu = _unit(_across(nrm))
     pv = _cross(nrm, pu)
 
     acc = np.zeros((nv, 3))

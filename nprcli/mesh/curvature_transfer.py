@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nprcli.mesh.curvature import Curvature, _cross, _diagonalize, _dot, _unit
+from nprcli.mesh.curvature import Curvature, _across, _cross, _diagonalize, _dot, _project_C, _project_II, _unit
 
 
 def carried_curvature(curv: Curvature, vertex_parents) -> Curvature:
@@ -52,35 +52,19 @@ def _mean_tensors(c: Curvature, a: np.ndarray, b: np.ndarray):
     pu = c.d1[a] - _dot(c.d1[a], nrm)[:, None] * nrm
     weak = _dot(pu, pu) < 1e-12
     if weak.any():
-        axis = np.zeros((int(weak.sum()), 3))
-        axis[np.arange(len(axis)), np.argmin(np.abs(nrm[weak]), axis=1)] = 1.0
-        pu[weak] = _cross(axis, nrm[weak])
+        pu[weak] = _across(nrm[weak])
     pu = _unit(pu)
     pv = _cross(nrm, pu)
-    # II(x, y) = sum over the ends of k1 (x.d1)(y.d1) + k2 (x.d2)(y.d2), halved
+    # II in (pu, pv): each end's diag(k1, k2) in its (d1, d2) frame, rotated there (as the
+    # vertex tensors are into a face's frame), and halved
     ku = kuv = kv = 0.0
     for e in (a, b):
-        u1, v1 = _dot(pu, c.d1[e]), _dot(pv, c.d1[e])
-        u2, v2 = _dot(pu, c.d2[e]), _dot(pv, c.d2[e])
-        ku = ku + 0.5 * (c.k1[e] * u1 * u1 + c.k2[e] * u2 * u2)
-        kuv = kuv + 0.5 * (c.k1[e] * u1 * v1 + c.k2[e] * u2 * v2)
-        kv = kv + 0.5 * (c.k1[e] * v1 * v1 + c.k2[e] * v2 * v2)
+        r = (_dot(pu, c.d1[e]), _dot(pu, c.d2[e]), _dot(pv, c.d1[e]), _dot(pv, c.d2[e]))
+        eu, euv, ev = _project_II(c.k1[e], 0.0, c.k2[e], r)
+        ku, kuv, kv = ku + 0.5 * eu, kuv + 0.5 * euv, kv + 0.5 * ev
     k1, k2, d1, d2 = _diagonalize(ku, kuv, kv, pu, pv, nrm)
     dc = np.zeros((len(a), 4))
-    for e in (a, b):
-        x = np.stack([_dot(d1, c.d1[e]), _dot(d1, c.d2[e])], axis=1)   # new d1 in the end's frame
-        y = np.stack([_dot(d2, c.d1[e]), _dot(d2, c.d2[e])], axis=1)   # new d2
-        C = c.dcurv[e]
-        dc += 0.5 * np.stack([_cubic(C, x, x, x), _cubic(C, x, x, y), _cubic(C, x, y, y), _cubic(C, y, y, y)],
-                             axis=1)
+    for e in (a, b):   # C of each end in the new principal frame: the new d1, d2 in the end's
+        dc += 0.5 * _project_C(c.dcurv[e], (_dot(d1, c.d1[e]), _dot(d1, c.d2[e]), _dot(d2, c.d1[e]),
+                                            _dot(d2, c.d2[e])))
     return k1, k2, d1, d2, nrm, dc
-
-
-def _cubic(C: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """The symmetric trilinear form with components C (K, 4) = [C111, C112, C122, C222] on
-    2D vectors x, y, z (K, 2)."""
-    x0, x1, y0, y1, z0, z1 = x[:, 0], x[:, 1], y[:, 0], y[:, 1], z[:, 0], z[:, 1]
-    return (C[:, 0] * x0 * y0 * z0
-            + C[:, 1] * (x0 * y0 * z1 + x0 * y1 * z0 + x1 * y0 * z0)
-            + C[:, 2] * (x0 * y1 * z1 + x1 * y0 * z1 + x1 * y1 * z0)
-            + C[:, 3] * x1 * y1 * z1)

@@ -135,8 +135,8 @@ def refine_near_contours(mesh: Mesh, corner_normals: np.ndarray, crease_edges: n
         if not mark.any() or len(cur.faces) + 3 * int(mark.sum()) > max_faces:
             break
         cut = _cut_edges(cur, mark)
-        parents.append(cur.edges[np.flatnonzero(cut)])   # _split's new vertices, in order
-        cur, cn, crease_keys, new_smooth, keep = _split(cur, cn, cut, crease_keys)
+        cur, cn, crease_keys, new_smooth, keep, ends = _split(cur, cn, cut, crease_keys)
+        parents.append(ends)
         n_kept = int(keep.sum())
         kept_near = near[keep]
         # untouched faces keep their place and their normals: only the new ones are re-tested
@@ -291,7 +291,8 @@ def _split(mesh: Mesh, cn: np.ndarray, cut: np.ndarray, crease_keys: np.ndarray)
     """Red-green split along the ``cut`` edges (from _cut_edges): faces with three cut edges
     1-to-4, faces with one 1-to-2, so the mesh stays conforming. Returns the new mesh (the
     untouched faces first, in order, then the new ones), its corner normals, the crease keys
-    on it, which new vertices lie on smooth edges, and (F,) the faces kept."""
+    on it, which new vertices lie on smooth edges, (F,) the faces kept, and (K, 2) the ends of
+    the edge each new vertex is put on, in the new vertices' order."""
     f, fe = mesh.faces, mesh.face_edges
     nv = len(mesh.vertices)
     cut_ids = np.flatnonzero(cut)
@@ -377,4 +378,4 @@ def _split(mesh: Mesh, cn: np.ndarray, cut: np.ndarray, crease_keys: np.ndarray)
         rest = crease_keys[~np.isin(crease_keys, old_keys)]
         rest_e = np.stack([rest // (nv + 1), rest % (nv + 1)], axis=1)
         crease_keys = np.concatenate([_edge_keys(rest_e, nv2), _edge_keys(halves, nv2)])
-    return new, new_cn, crease_keys, smooth_cut, keep
+    return new, new_cn, crease_keys, smooth_cut, keep, e
